@@ -1,0 +1,93 @@
+//! `drum bench`: settle and spin up untimed, warm the flow, then time N steps
+//! of established flow for each requested thread count.
+
+use super::{thread_pool, Failure};
+use crate::config::{self, resolve};
+use crate::scenario::run::Simulation;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(clap::Args)]
+pub struct BenchArgs {
+    /// Configuration file (default: the `bench-liggghts` preset, the drum of ../shared/bench).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Preset instead of a file.
+    #[arg(long)]
+    pub preset: Option<String>,
+    /// Thread counts to time, comma separated (e.g. 1,2); default all cores.
+    #[arg(long, value_delimiter = ',')]
+    pub threads: Vec<usize>,
+    /// Timed steps per thread count.
+    #[arg(long, default_value_t = 20000)]
+    pub steps: u64,
+    /// Untimed rotations after spin-up, so that the timed flow is established.
+    #[arg(long, default_value_t = 1.0)]
+    pub warm_rotations: f64,
+}
+
+pub fn run(args: BenchArgs) -> Result<(), Failure> {
+    let config = super::ConfigSource {
+        config: args.config.clone(),
+        preset: args.preset.clone(),
+    }
+    .load("bench-liggghts")?;
+    let params = resolve(&config)?;
+    let threads = if args.threads.is_empty() {
+        vec![std::thread::available_parallelism().map_or(1, |n| n.get())]
+    } else {
+        args.threads.clone()
+    };
+    if args.steps == 0 {
+        return Err(config::ConfigError::new(
+            "--steps",
+            "value 0 is out of the allowed range [1, 2^64)",
+        )
+        .into());
+    }
+    if !(args.warm_rotations >= 0.0 && args.warm_rotations.is_finite()) {
+        return Err(config::ConfigError::new(
+            "--warm-rotations",
+            format!(
+                "value {} is out of the allowed range [0, inf)",
+                args.warm_rotations
+            ),
+        )
+        .into());
+    }
+    let warm_pool = thread_pool(threads.iter().copied().max())?;
+    println!("{}", super::run::describe(&params));
+    let n = params.n_particles();
+    let mut sim = warm_pool
+        .install(|| -> Result<Simulation, crate::scenario::run::RunError> {
+            let mut sim = Simulation::new(params.clone(), config.seed)?;
+            let settle = sim.settle(|_| {})?;
+            println!(
+                "settled in {} steps; warming {} rotations",
+                settle.steps, args.warm_rotations
+            );
+            sim.spin_up();
+            sim.rotate(args.warm_rotations, |_| Ok(()), |_| {})?;
+            Ok(sim)
+        })
+        .map_err(|e| Failure::runtime(e.0))?;
+    let mut last = 0.0;
+    let start_state = sim.state.clone();
+    for &t in &threads {
+        let pool = thread_pool(Some(t))?;
+        sim.state = start_state.clone();
+        let wall = pool.install(|| -> Result<f64, crate::scenario::run::RunError> {
+            let clock = Instant::now();
+            sim.run_steps(args.steps)?;
+            Ok(clock.elapsed().as_secs_f64())
+        });
+        let wall = wall.map_err(|e| Failure::runtime(e.0))?;
+        last = n as f64 * args.steps as f64 / wall;
+        println!(
+            "threads={t} particles={n} steps={} wall_s={wall:.3} neighbour_builds={} particle_steps_per_s={last:.4e}",
+            args.steps, sim.engine.neighbours.builds
+        );
+    }
+    println!("particle_steps_per_s={last:.4e}");
+    Ok(())
+}

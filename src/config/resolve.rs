@@ -1,0 +1,455 @@
+//! Resolution of a [`Config`] into [`Params`]: every derived value, in SI,
+//! computed once and never changed during a run.
+
+use super::error::{check_open_low, check_range, ConfigError};
+use super::schema::{Config, DampingModel};
+use serde::Serialize;
+use std::f64::consts::PI;
+
+/// One of the three size classes of section 2.3.
+#[derive(Debug, Clone, Serialize)]
+pub struct SizeClass {
+    pub diameter: f64,
+    pub radius: f64,
+    pub count: usize,
+    pub mass: f64,
+    /// Moment of inertia of a solid sphere, 2/5 m r^2 [kg m^2].
+    pub inertia: f64,
+}
+
+/// Coefficients of one kind of contact (class a with class b, or class a with a wall).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct PairCoefficients {
+    /// Effective mass m_a m_b / (m_a + m_b), or m_a for a wall [kg].
+    pub m_eff: f64,
+    pub k_n: f64,
+    pub k_t: f64,
+    /// Normal dashpot gamma_n [N s/m], eq. (2).
+    pub gamma_n: f64,
+    /// Tangential dashpot gamma_t [N s/m], eq. (3).
+    pub gamma_t: f64,
+    pub friction: f64,
+}
+
+/// Printed at start: what the explicit integrator can and cannot hold.
+#[derive(Debug, Clone, Serialize)]
+pub struct Stability {
+    /// Undamped collision time pi sqrt(m_eff / k_n) of the smallest pair [s].
+    pub collision_time_min: f64,
+    /// sqrt(k_n / m_eff) dt of the smallest pair; velocity-Verlet needs < 2.
+    pub normal_spring_ratio: f64,
+    /// sqrt(k_t / m_t) dt with the tangential effective mass m_t = 2/7 m_eff; needs < 2.
+    pub tangential_spring_ratio: f64,
+    /// omega dt [rad per step].
+    pub omega_dt: f64,
+    /// gamma_n dt / m_eff of the smallest pair (explicit limit 2).
+    pub normal_damping_ratio: f64,
+    /// gamma_t dt / m_t of the smallest pair (explicit limit 2).
+    pub tangential_damping_ratio: f64,
+    /// Upper bound of the per-particle damping sum (see `physics::damping`);
+    /// above 1 the per-particle guard is switched on.
+    pub damping_guard_bound: f64,
+    pub damping_guard: bool,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct DrumGeometryParams {
+    /// Vertex-circle diameter d_c of the polygonal prism [m].
+    pub diameter: f64,
+    pub radius: f64,
+    pub length: f64,
+    pub sides: u32,
+    /// omega = sqrt(2 g Fr / d_c), eq. (12) [rad/s].
+    pub omega: f64,
+    pub period: f64,
+    pub gravity: f64,
+    /// True if the size came from N, s_f, L/d_c and the packing fraction.
+    pub sized_from_fill: bool,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Params {
+    pub classes: Vec<SizeClass>,
+    pub d_min: f64,
+    pub d_max: f64,
+    /// Mean diameter of eq. (11) [m].
+    pub d_mean: f64,
+    pub solid_volume: f64,
+    pub mean_mass: f64,
+    pub drum: DrumGeometryParams,
+    pub dt: f64,
+    /// Steps per drum rotation, period / dt (not an integer in general).
+    pub steps_per_rotation: f64,
+    /// `pairs[a * n_classes + b]`.
+    pub pairs: Vec<PairCoefficients>,
+    /// `walls[a]`.
+    pub walls: Vec<PairCoefficients>,
+    pub skin: f64,
+    pub stability: Stability,
+    /// Settling: kinetic energy per particle threshold [J].
+    pub settle_ke_per_particle: f64,
+    pub settle_min_time: f64,
+    pub settle_max_time: f64,
+    pub surface_bin: f64,
+    pub rotations: f64,
+}
+
+impl Params {
+    pub fn n_classes(&self) -> usize {
+        self.classes.len()
+    }
+    pub fn n_particles(&self) -> usize {
+        self.classes.iter().map(|c| c.count).sum()
+    }
+    pub fn pair(&self, a: usize, b: usize) -> &PairCoefficients {
+        &self.pairs[a * self.classes.len() + b]
+    }
+}
+
+/// Damping ratio zeta of a linear spring-dashpot with restitution e.
+pub fn damping_ratio_for_restitution(e: f64) -> f64 {
+    if e >= 1.0 {
+        return 0.0;
+    }
+    let l = e.ln();
+    -l / (PI * PI + l * l).sqrt()
+}
+
+/// Area of a circular segment of height `s * r` in a circle of radius r, over r^2.
+fn segment_area_fraction(s: f64) -> f64 {
+    let c = 1.0 - s;
+    c.acos() - c * (1.0 - c * c).max(0.0).sqrt()
+}
+
+/// Largest number of non-overlapping spheres of radius `r` that can touch a sphere
+/// of radius `big`: the solid-angle bound 2 / (1 - cos theta), sin theta = r / (big + r).
+pub fn kissing_bound(big: f64, r: f64) -> f64 {
+    let s = r / (big + r);
+    2.0 / (1.0 - (1.0 - s * s).sqrt())
+}
+
+pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
+    if config.name.is_empty()
+        || !config
+            .name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.')
+    {
+        return Err(ConfigError::new(
+            "name",
+            format!(
+                "value {:?} must be non-empty and use only ASCII letters, digits, '-', '_', '.'",
+                config.name
+            ),
+        ));
+    }
+    let p = &config.particles;
+    if p.count < 2 || p.count > 10_000_000 {
+        return Err(ConfigError::new(
+            "particles.count",
+            format!(
+                "value {} is out of the allowed range [2, 10000000]",
+                p.count
+            ),
+        ));
+    }
+    let alpha = check_range("particles.size_ratio", p.size_ratio, 1.0, 20.0)?;
+    let density = check_open_low("particles.density", p.density, 0.0, 1e5)?;
+    let d_min = match (p.d_min_um, p.d_mean_um) {
+        (Some(d), None) => check_open_low("particles.d_min_um", d, 0.0, 1e6)? * 1e-6,
+        (None, Some(dm)) => {
+            let dm = check_open_low("particles.d_mean_um", dm, 0.0, 1e6)? * 1e-6;
+            dm * (1.0 + alpha) / (2.0 * alpha)
+        }
+        _ => {
+            return Err(ConfigError::new(
+                "particles.d_min_um",
+                "give exactly one of `d_min_um` and `d_mean_um`",
+            ))
+        }
+    };
+    let d_max = alpha * d_min;
+    let d_mean = d_min * 2.0 * alpha / (1.0 + alpha);
+    let diameters = [d_min, 0.5 * (d_min + d_max), d_max];
+    let weights: Vec<f64> = diameters.iter().map(|d| 1.0 / (d * d * d)).collect();
+    let wsum: f64 = weights.iter().sum();
+    let n = p.count as usize;
+    let mut counts: Vec<usize> = weights
+        .iter()
+        .map(|w| (n as f64 * w / wsum).round() as usize)
+        .collect();
+    let assigned: usize = counts.iter().sum();
+    counts[0] = (counts[0] + n).saturating_sub(assigned);
+    let classes: Vec<SizeClass> = diameters
+        .iter()
+        .zip(&counts)
+        .map(|(&d, &count)| {
+            let mass = density * PI / 6.0 * d * d * d;
+            SizeClass {
+                diameter: d,
+                radius: 0.5 * d,
+                count,
+                mass,
+                inertia: 0.4 * mass * 0.25 * d * d,
+            }
+        })
+        .collect();
+    let solid_volume: f64 = classes
+        .iter()
+        .map(|c| c.count as f64 * PI / 6.0 * c.diameter.powi(3))
+        .sum();
+    let total_mass: f64 = classes.iter().map(|c| c.count as f64 * c.mass).sum();
+
+    // Drum.
+    let dc = &config.drum;
+    let froude = check_open_low("drum.froude", dc.froude, 0.0, 10.0)?;
+    let gravity = check_open_low("drum.gravity", dc.gravity, 0.0, 1000.0)?;
+    let sides = dc.sides;
+    if !(6..=1024).contains(&sides) {
+        return Err(ConfigError::new(
+            "drum.sides",
+            format!("value {sides} is out of the allowed range [6, 1024]"),
+        ));
+    }
+    let fill = check_range("drum.fill_level", dc.fill_level, 0.05, 0.95)?;
+    let aspect = check_range("drum.length_to_diameter", dc.length_to_diameter, 0.05, 20.0)?;
+    let packing = check_range("drum.packing_fraction", dc.packing_fraction, 0.1, 0.74)?;
+    let (diameter, sized_from_fill) = match dc.diameter {
+        Some(d) => (check_open_low("drum.diameter", d, 0.0, 100.0)?, false),
+        None => {
+            let bulk = solid_volume / packing;
+            let r3 = bulk / (2.0 * aspect * segment_area_fraction(fill));
+            (2.0 * r3.cbrt(), true)
+        }
+    };
+    let length = match dc.length {
+        Some(l) => check_open_low("drum.length", l, 0.0, 100.0)?,
+        None => aspect * diameter,
+    };
+    if diameter < 4.0 * d_max || length < 2.0 * d_max {
+        return Err(ConfigError::new(
+            "drum.diameter",
+            format!(
+                "drum {diameter:.4e} m x {length:.4e} m is too small for particles of {d_max:.4e} m (need d_c >= 4 d_max and L >= 2 d_max)"
+            ),
+        ));
+    }
+    let omega = (2.0 * gravity * froude / diameter).sqrt();
+    let period = 2.0 * PI / omega;
+
+    // Contact coefficients.
+    let c = &config.contact;
+    let k_n = check_open_low("contact.k_n", c.k_n, 0.0, 1e12)?;
+    let k_t = check_range("contact.k_t", c.k_t, 0.0, 1e12)?;
+    let mu = check_range("contact.friction", c.friction, 0.0, 10.0)?;
+    let mu_wall = check_range(
+        "contact.wall_friction",
+        c.wall_friction.unwrap_or(mu),
+        0.0,
+        10.0,
+    )?;
+    let need = |key: &str, v: Option<f64>, model: &str| -> Result<f64, ConfigError> {
+        v.ok_or_else(|| {
+            ConfigError::new(
+                key,
+                format!("is required when contact.damping = \"{model}\""),
+            )
+        })
+    };
+    let nc = classes.len();
+    let mut pairs = Vec::with_capacity(nc * nc);
+    let mut walls = Vec::with_capacity(nc);
+    let (gn_const, gt_const, zeta) = match c.damping {
+        DampingModel::Constant => {
+            let gn = check_range(
+                "contact.gamma_n",
+                need("contact.gamma_n", c.gamma_n, "constant")?,
+                0.0,
+                1e6,
+            )?;
+            let gt = check_range(
+                "contact.gamma_t",
+                need("contact.gamma_t", c.gamma_t, "constant")?,
+                0.0,
+                1e6,
+            )?;
+            (gn, gt, 0.0)
+        }
+        DampingModel::Restitution | DampingModel::ClassSeries => {
+            let model = if c.damping == DampingModel::Restitution {
+                "restitution"
+            } else {
+                "class_series"
+            };
+            let e = check_open_low(
+                "contact.restitution",
+                need("contact.restitution", c.restitution, model)?,
+                0.0,
+                1.0,
+            )?;
+            (0.0, 0.0, damping_ratio_for_restitution(e))
+        }
+    };
+    let class_c: Vec<f64> = classes
+        .iter()
+        .map(|cl| 2.0 * zeta * (2.0 * k_n * cl.mass).sqrt())
+        .collect();
+    for a in 0..nc {
+        for b in 0..nc {
+            let (ma, mb) = (classes[a].mass, classes[b].mass);
+            let m_eff = ma * mb / (ma + mb);
+            let (gamma_n, gamma_t) = match c.damping {
+                DampingModel::Constant => (gn_const, gt_const),
+                DampingModel::Restitution => (2.0 * zeta * (k_n * m_eff).sqrt(), 0.0),
+                DampingModel::ClassSeries => {
+                    let s = class_c[a] + class_c[b];
+                    (
+                        if s > 0.0 {
+                            class_c[a] * class_c[b] / s
+                        } else {
+                            0.0
+                        },
+                        0.0,
+                    )
+                }
+            };
+            pairs.push(PairCoefficients {
+                m_eff,
+                k_n,
+                k_t,
+                gamma_n,
+                gamma_t,
+                friction: mu,
+            });
+        }
+        let m_eff = classes[a].mass;
+        let (gamma_n, gamma_t) = match c.damping {
+            DampingModel::Constant => (gn_const, gt_const),
+            DampingModel::Restitution => (2.0 * zeta * (k_n * m_eff).sqrt(), 0.0),
+            DampingModel::ClassSeries => (class_c[a], 0.0),
+        };
+        walls.push(PairCoefficients {
+            m_eff,
+            k_n,
+            k_t,
+            gamma_n,
+            gamma_t,
+            friction: mu_wall,
+        });
+    }
+
+    // Time step and stability.
+    let m_eff_min = pairs
+        .iter()
+        .chain(walls.iter())
+        .map(|p| p.m_eff)
+        .fold(f64::INFINITY, f64::min);
+    let collision_time_min = PI * (m_eff_min / k_n).sqrt();
+    let t = &config.time;
+    let dt = match t.dt {
+        Some(dt) => check_open_low("time.dt", dt, 0.0, 1.0)?,
+        None => {
+            check_open_low(
+                "time.dt_per_collision_time",
+                t.dt_per_collision_time,
+                0.0,
+                0.5,
+            )? * collision_time_min
+        }
+    };
+    let smallest = pairs
+        .iter()
+        .chain(walls.iter())
+        .min_by(|x, y| x.m_eff.total_cmp(&y.m_eff))
+        .copied()
+        .expect("at least one pair");
+    let m_t = 2.0 / 7.0 * smallest.m_eff;
+    let normal_spring_ratio = (k_n / smallest.m_eff).sqrt() * dt;
+    let tangential_spring_ratio = (k_t / m_t).sqrt() * dt;
+    let omega_dt = omega * dt;
+    let damping_guard_bound = crate::physics::damping::guard_bound(&classes, &pairs, &walls, dt);
+    let stability = Stability {
+        collision_time_min,
+        normal_spring_ratio,
+        tangential_spring_ratio,
+        omega_dt,
+        normal_damping_ratio: smallest.gamma_n * dt / smallest.m_eff,
+        tangential_damping_ratio: smallest.gamma_t * dt / m_t,
+        damping_guard_bound,
+        damping_guard: damping_guard_bound > 1.0,
+    };
+    if normal_spring_ratio >= 2.0 {
+        return Err(ConfigError::new(
+            "time.dt",
+            format!(
+                "value {dt:.3e} s gives sqrt(k_n/m_eff) dt = {normal_spring_ratio:.3} for the smallest pair, over the velocity-Verlet limit 2 (collision time {collision_time_min:.3e} s); use dt < {:.3e} s",
+                2.0 * smallest.m_eff.sqrt() / k_n.sqrt()
+            ),
+        ));
+    }
+    if tangential_spring_ratio >= 2.0 {
+        return Err(ConfigError::new(
+            "time.dt",
+            format!(
+                "value {dt:.3e} s gives sqrt(k_t/m_t) dt = {tangential_spring_ratio:.3} (m_t = 2/7 m_eff) for the smallest pair, over the velocity-Verlet limit 2; lower dt or contact.k_t"
+            ),
+        ));
+    }
+    if omega_dt > 1e-2 {
+        return Err(ConfigError::new(
+            "time.dt",
+            format!("value {dt:.3e} s turns the drum by omega dt = {omega_dt:.3e} rad per step; the allowed range is (0, 1e-2]"),
+        ));
+    }
+
+    let r = &config.run;
+    let rotations = check_open_low("run.rotations", r.rotations, 0.0, 1e6)?;
+    let skin = check_range("run.skin_per_d_min", r.skin_per_d_min, 0.01, 5.0)? * d_min;
+    let settle_fraction = check_open_low("run.settle_ke_fraction", r.settle_ke_fraction, 0.0, 1.0)?;
+    let settle_min = check_range("run.settle_min_falls", r.settle_min_falls, 0.0, 1e4)?;
+    let settle_max = check_range("run.settle_max_falls", r.settle_max_falls, 0.0, 1e5)?;
+    if settle_max < settle_min {
+        return Err(ConfigError::new(
+            "run.settle_max_falls",
+            format!("value {settle_max} must be >= run.settle_min_falls = {settle_min}"),
+        ));
+    }
+    let surface_bin = check_range(
+        "run.surface_bin_per_d_min",
+        r.surface_bin_per_d_min,
+        0.1,
+        100.0,
+    )? * d_min;
+    let fall_time = (2.0 * diameter / gravity).sqrt();
+    let mean_mass = total_mass / n as f64;
+
+    Ok(Params {
+        classes,
+        d_min,
+        d_max,
+        d_mean,
+        solid_volume,
+        mean_mass,
+        drum: DrumGeometryParams {
+            diameter,
+            radius: 0.5 * diameter,
+            length,
+            sides,
+            omega,
+            period,
+            gravity,
+            sized_from_fill,
+        },
+        dt,
+        steps_per_rotation: period / dt,
+        pairs,
+        walls,
+        skin,
+        stability,
+        settle_ke_per_particle: settle_fraction * mean_mass * gravity * d_mean,
+        settle_min_time: settle_min * fall_time,
+        settle_max_time: settle_max * fall_time,
+        surface_bin,
+        rotations,
+    })
+}

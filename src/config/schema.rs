@@ -1,0 +1,204 @@
+//! The TOML configuration as the user writes it. Every key is SI unless its
+//! name carries its unit (`d_min_um`). Unknown keys are refused
+//! (`deny_unknown_fields`) so that a typo never silently falls back to a default.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// Run name; outputs go to `runs/<name>/` unless `--out` is given.
+    pub name: String,
+    /// Seed of the counter-based RNG (filling positions, wet particle choice).
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    pub particles: ParticlesConfig,
+    pub drum: DrumConfig,
+    pub contact: ContactConfig,
+    #[serde(default)]
+    pub time: TimeConfig,
+    #[serde(default)]
+    pub run: RunConfig,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+/// Three size classes d_min, (d_min+d_max)/2, d_max of equal total volume (section 2.3).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ParticlesConfig {
+    /// Number of particles N_p.
+    pub count: u64,
+    /// Smallest diameter d_min [um]; give this or `d_mean_um`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub d_min_um: Option<f64>,
+    /// Mean diameter <d> of eq. (11) [um]; give this or `d_min_um`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub d_mean_um: Option<f64>,
+    /// Size ratio alpha = d_max / d_min (1 gives a monodisperse sample).
+    pub size_ratio: f64,
+    /// Particle density rho [kg/m^3].
+    pub density: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DrumConfig {
+    /// Froude number Fr = omega^2 d_c / (2 g), eq. (12).
+    pub froude: f64,
+    /// Target filling level s_f = 2H/d_c used to size the drum (ignored if `diameter` is given).
+    #[serde(default = "default_fill")]
+    pub fill_level: f64,
+    /// Drum length over diameter L/d_c (ignored if `length` is given).
+    #[serde(default = "default_aspect")]
+    pub length_to_diameter: f64,
+    /// Packing fraction assumed when sizing the drum from the solid volume.
+    #[serde(default = "default_packing")]
+    pub packing_fraction: f64,
+    /// Number of sides of the polygonal prism (two triangles per side).
+    #[serde(default = "default_sides")]
+    pub sides: u32,
+    /// Explicit drum diameter d_c [m] (vertex circle of the polygon); overrides the sizing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diameter: Option<f64>,
+    /// Explicit drum length L [m] between the end caps; overrides the sizing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub length: Option<f64>,
+    /// Gravitational acceleration g [m/s^2], perpendicular to the drum axis.
+    #[serde(default = "default_gravity")]
+    pub gravity: f64,
+}
+
+fn default_fill() -> f64 {
+    0.56
+}
+fn default_aspect() -> f64 {
+    0.8
+}
+fn default_packing() -> f64 {
+    0.6
+}
+fn default_sides() -> u32 {
+    48
+}
+fn default_gravity() -> f64 {
+    9.81
+}
+
+/// How the normal and tangential dashpot coefficients of a pair are obtained.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum DampingModel {
+    /// `gamma_n`, `gamma_t` [N s/m] for every pair and wall (Table 1).
+    Constant,
+    /// gamma_n = 2 zeta sqrt(k_n m_eff) per pair, zeta from `restitution`; gamma_t = 0.
+    Restitution,
+    /// LIGGGHTS/YADE style: c_i = 2 zeta sqrt(2 k_n m_i) per class, combined in series
+    /// c_ij = c_i c_j / (c_i + c_j); a wall contact takes c_i; gamma_t = 0.
+    ClassSeries,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ContactConfig {
+    /// Normal stiffness k_n [N/m], eq. (2); also used for walls.
+    pub k_n: f64,
+    /// Tangential stiffness k_t [N/m], eq. (3).
+    pub k_t: f64,
+    /// Coulomb friction coefficient mu between particles.
+    pub friction: f64,
+    /// Coulomb friction coefficient between particles and drum facets.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall_friction: Option<f64>,
+    pub damping: DampingModel,
+    /// Normal damping gamma_n [N s/m] (`damping = "constant"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gamma_n: Option<f64>,
+    /// Tangential damping gamma_t [N s/m] (`damping = "constant"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gamma_t: Option<f64>,
+    /// Target restitution coefficient (`restitution`, `class_series`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub restitution: Option<f64>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TimeConfig {
+    /// Explicit time step [s]; when absent dt = `dt_per_collision_time` * t_c(smallest pair).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt: Option<f64>,
+    #[serde(default = "default_dt_fraction")]
+    pub dt_per_collision_time: f64,
+}
+
+impl Default for TimeConfig {
+    fn default() -> Self {
+        TimeConfig {
+            dt: None,
+            dt_per_collision_time: default_dt_fraction(),
+        }
+    }
+}
+
+fn default_dt_fraction() -> f64 {
+    0.05
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    /// Drum rotations to run, counted from the start of rotation.
+    #[serde(default = "default_rotations")]
+    pub rotations: f64,
+    /// Settling ends when the mean kinetic energy per particle falls below
+    /// this fraction of m_mean g d_mean (and after the minimum settling time).
+    #[serde(default = "default_settle_ke")]
+    pub settle_ke_fraction: f64,
+    /// Minimum settling time, in free-fall times sqrt(2 d_c / g) across the drum.
+    #[serde(default = "default_settle_min")]
+    pub settle_min_falls: f64,
+    /// Maximum settling time, in free-fall times; the run fails beyond it.
+    #[serde(default = "default_settle_max")]
+    pub settle_max_falls: f64,
+    /// Verlet skin of the neighbour list, in units of d_min.
+    #[serde(default = "default_skin")]
+    pub skin_per_d_min: f64,
+    /// Trajectory-free observables: bin width of the free-surface fit, in units of d_min.
+    #[serde(default = "default_surface_bin")]
+    pub surface_bin_per_d_min: f64,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        RunConfig {
+            rotations: default_rotations(),
+            settle_ke_fraction: default_settle_ke(),
+            settle_min_falls: default_settle_min(),
+            settle_max_falls: default_settle_max(),
+            skin_per_d_min: default_skin(),
+            surface_bin_per_d_min: default_surface_bin(),
+        }
+    }
+}
+
+fn default_rotations() -> f64 {
+    5.0
+}
+fn default_settle_ke() -> f64 {
+    1e-4
+}
+fn default_settle_min() -> f64 {
+    3.0
+}
+fn default_settle_max() -> f64 {
+    60.0
+}
+fn default_skin() -> f64 {
+    0.25
+}
+fn default_surface_bin() -> f64 {
+    2.0
+}

@@ -1,0 +1,288 @@
+//! The drum: a closed polygonal prism of triangular facets (section 2.3), in its
+//! own co-rotating frame (axis z through the origin).
+//!
+//! The triangulation is that of YADE's `geom.facetCylinder(segmentsNumber = n,
+//! wallMask = 7)` and of `../shared/bench/make_drum_stl.py`: per sector k, one
+//! fan triangle on each end cap and two on the side, facet index `4 k + t`.
+
+use crate::model::Vec3;
+use std::f64::consts::PI;
+
+/// Which feature of a triangle holds the closest point to a sphere centre.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Feature {
+    Face,
+    Edge,
+    Vertex,
+}
+
+#[derive(Debug, Clone)]
+pub struct Facet {
+    pub a: Vec3,
+    pub b: Vec3,
+    pub c: Vec3,
+    /// Unit normal pointing into the drum.
+    pub normal: Vec3,
+}
+
+/// A sphere-facet contact in the drum frame.
+#[derive(Debug, Clone, Copy)]
+pub struct FacetHit {
+    pub facet: u32,
+    /// Overlap r - distance [m] (> 0).
+    pub overlap: f64,
+    /// Unit normal from the contact point towards the sphere centre.
+    pub normal: Vec3,
+    /// Contact point on the facet.
+    pub point: Vec3,
+    pub feature: Feature,
+}
+
+#[derive(Debug, Clone)]
+pub struct DrumMesh {
+    pub radius: f64,
+    pub length: f64,
+    pub sides: u32,
+    pub facets: Vec<Facet>,
+    /// Radius of the circle inscribed in the polygon, R cos(pi / n).
+    pub inscribed_radius: f64,
+}
+
+impl DrumMesh {
+    pub fn new(radius: f64, length: f64, sides: u32) -> Self {
+        let n = sides as usize;
+        let h = 0.5 * length;
+        let ring = |k: usize, z: f64| {
+            let a = 2.0 * PI * k as f64 / n as f64;
+            Vec3::new(radius * a.cos(), radius * a.sin(), z)
+        };
+        let top0 = Vec3::new(0.0, 0.0, h);
+        let bot0 = Vec3::new(0.0, 0.0, -h);
+        let mut facets = Vec::with_capacity(4 * n);
+        for k in 0..n {
+            let (t1, t2) = (ring(k, h), ring(k + 1, h));
+            let (b1, b2) = (ring(k, -h), ring(k + 1, -h));
+            for (a, b, c) in [(top0, t2, t1), (bot0, b1, b2), (t2, b2, b1), (b1, t1, t2)] {
+                let mut normal = (b - a).cross(&(c - a)).normalize();
+                let centroid = (a + b + c) / 3.0;
+                // Inward: towards the axis for the side, towards z = 0 for the caps.
+                let inward = if is_cap(a, b, c) {
+                    Vec3::new(0.0, 0.0, -centroid.z)
+                } else {
+                    Vec3::new(-centroid.x, -centroid.y, 0.0)
+                };
+                if normal.dot(&inward) < 0.0 {
+                    normal = -normal;
+                }
+                facets.push(Facet { a, b, c, normal });
+            }
+        }
+        DrumMesh {
+            radius,
+            length,
+            sides,
+            facets,
+            inscribed_radius: radius * (PI / n as f64).cos(),
+        }
+    }
+
+    /// Contacts of a sphere (centre `p` in the drum frame, radius `r`) with the
+    /// facets, sorted by facet index. Face contacts are kept (a coplanar duplicate
+    /// across a triangle diagonal only once); an edge or vertex contact is kept only
+    /// when the sphere has no face contact, and a point shared by several facets
+    /// counts once. In a convex container the closest boundary point of an inner
+    /// sphere is always on a face, so edges and vertices never double-count.
+    /// Returns the number of hits written into `out`.
+    pub fn contacts(&self, p: Vec3, r: f64, out: &mut [FacetHit; MAX_WALL_HITS]) -> usize {
+        let n = self.sides as i64;
+        let w = 2.0 * PI / n as f64;
+        let rho = (p.x * p.x + p.y * p.y).sqrt();
+        let near_side = rho > self.inscribed_radius - r;
+        let near_top = p.z > 0.5 * self.length - r;
+        let near_bottom = p.z < -0.5 * self.length + r;
+        if !(near_side || near_top || near_bottom) {
+            return 0;
+        }
+        let (k_lo, k_hi) = if rho <= r {
+            (0, n - 1)
+        } else {
+            let mut phi = p.y.atan2(p.x);
+            if phi < 0.0 {
+                phi += 2.0 * PI;
+            }
+            let half = (r / rho).min(1.0).asin();
+            let lo = ((phi - half) / w).floor() as i64;
+            let hi = ((phi + half) / w).floor() as i64;
+            if hi - lo + 1 >= n {
+                (0, n - 1)
+            } else {
+                (lo, hi)
+            }
+        };
+        let mut hits: [Option<FacetHit>; MAX_WALL_HITS] = [None; MAX_WALL_HITS];
+        let mut count = 0;
+        let mut push = |hit: FacetHit, hits: &mut [Option<FacetHit>; MAX_WALL_HITS]| {
+            if count < MAX_WALL_HITS {
+                hits[count] = Some(hit);
+                count += 1;
+            }
+        };
+        for k in k_lo..=k_hi {
+            let sector = k.rem_euclid(n) as u32;
+            let kinds = [near_top, near_bottom, near_side, near_side];
+            for (t, &on) in kinds.iter().enumerate() {
+                if !on {
+                    continue;
+                }
+                let id = 4 * sector + t as u32;
+                if let Some(hit) = sphere_triangle(&self.facets[id as usize], id, p, r) {
+                    push(hit, &mut hits);
+                }
+            }
+        }
+        // Sort by facet index (insertion sort; a handful of entries).
+        let slice = &mut hits[..count];
+        for i in 1..slice.len() {
+            let mut j = i;
+            while j > 0 && slice[j - 1].unwrap().facet > slice[j].unwrap().facet {
+                slice.swap(j - 1, j);
+                j -= 1;
+            }
+        }
+        let has_face = slice.iter().any(|h| h.unwrap().feature == Feature::Face);
+        let mut kept = 0;
+        for h in slice.iter().map(|h| h.unwrap()) {
+            let duplicate = out[..kept].iter().any(|o| {
+                if h.feature == Feature::Face {
+                    o.feature == Feature::Face && (o.normal - h.normal).norm_squared() < 1e-20
+                } else {
+                    (o.point - h.point).norm_squared() <= 1e-24 * r * r
+                }
+            });
+            let wanted = h.feature == Feature::Face || !has_face;
+            if wanted && !duplicate {
+                out[kept] = h;
+                kept += 1;
+            }
+        }
+        kept
+    }
+}
+
+/// At most this many wall contacts per particle and step.
+pub const MAX_WALL_HITS: usize = 8;
+
+fn is_cap(a: Vec3, b: Vec3, c: Vec3) -> bool {
+    a.z == b.z && b.z == c.z
+}
+
+/// Contact of a sphere with one triangle, or `None`.
+fn sphere_triangle(f: &Facet, id: u32, p: Vec3, r: f64) -> Option<FacetHit> {
+    let dist_plane = (p - f.a).dot(&f.normal);
+    if dist_plane >= r || dist_plane <= -r {
+        return None;
+    }
+    let (q, feature) = closest_point_on_triangle(p, f.a, f.b, f.c);
+    if feature == Feature::Face {
+        return Some(FacetHit {
+            facet: id,
+            overlap: r - dist_plane,
+            normal: f.normal,
+            point: q,
+            feature,
+        });
+    }
+    let d = p - q;
+    let dist = d.norm();
+    if dist >= r || dist == 0.0 {
+        return None;
+    }
+    Some(FacetHit {
+        facet: id,
+        overlap: r - dist,
+        normal: d / dist,
+        point: q,
+        feature,
+    })
+}
+
+/// Closest point on triangle abc to p (Ericson, Real-Time Collision Detection, 5.1.5).
+pub fn closest_point_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> (Vec3, Feature) {
+    let ab = b - a;
+    let ac = c - a;
+    let ap = p - a;
+    let d1 = ab.dot(&ap);
+    let d2 = ac.dot(&ap);
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return (a, Feature::Vertex);
+    }
+    let bp = p - b;
+    let d3 = ab.dot(&bp);
+    let d4 = ac.dot(&bp);
+    if d3 >= 0.0 && d4 <= d3 {
+        return (b, Feature::Vertex);
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        let v = d1 / (d1 - d3);
+        return (a + ab * v, Feature::Edge);
+    }
+    let cp = p - c;
+    let d5 = ab.dot(&cp);
+    let d6 = ac.dot(&cp);
+    if d6 >= 0.0 && d5 <= d6 {
+        return (c, Feature::Vertex);
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        let w = d2 / (d2 - d6);
+        return (a + ac * w, Feature::Edge);
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return (b + (c - b) * w, Feature::Edge);
+    }
+    let denom = 1.0 / (va + vb + vc);
+    let v = vb * denom;
+    let w = vc * denom;
+    (a + ab * v + ac * w, Feature::Face)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mesh_has_four_triangles_per_side_with_inward_normals() {
+        let m = DrumMesh::new(0.022, 0.036, 48);
+        assert_eq!(m.facets.len(), 192);
+        for f in &m.facets {
+            let centroid = (f.a + f.b + f.c) / 3.0;
+            assert!(f.normal.dot(&(-centroid)) > 0.0);
+        }
+    }
+
+    #[test]
+    fn sphere_on_the_side_touches_one_face_even_on_the_diagonal() {
+        let m = DrumMesh::new(0.022, 0.036, 48);
+        let mut out = [FacetHit {
+            facet: 0,
+            overlap: 0.0,
+            normal: Vec3::zeros(),
+            point: Vec3::zeros(),
+            feature: Feature::Face,
+        }; MAX_WALL_HITS];
+        // Centre of sector 0's side rectangle lies on its diagonal.
+        let w = 2.0 * PI / 48.0;
+        let mid = Vec3::new((0.5 * w).cos(), (0.5 * w).sin(), 0.0) * (m.inscribed_radius - 0.0009);
+        let n = m.contacts(mid, 0.001, &mut out);
+        assert_eq!(n, 1);
+        assert!((out[0].overlap - 0.0001).abs() < 1e-12);
+        // Touching the cap and the side at once: two faces.
+        let corner = Vec3::new(m.inscribed_radius - 0.0009, 0.0, 0.018 - 0.0009);
+        let corner = nalgebra::Rotation3::from_axis_angle(&Vec3::z_axis(), 0.3 * w) * corner;
+        let n = m.contacts(corner, 0.001, &mut out);
+        assert_eq!(n, 2);
+    }
+}

@@ -1,0 +1,13 @@
+//! drum: a deterministic DEM simulator of wet granulation in rotating drums,
+//! after Vo et al., "Agglomeration of wet particles in dense granular flows",
+//! EPJE 42:127 (2019). See README.md for the architecture.
+
+pub mod cli;
+pub mod config;
+pub mod geometry;
+pub mod io;
+pub mod model;
+pub mod observe;
+pub mod physics;
+pub mod reduce;
+pub mod scenario;

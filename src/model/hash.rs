@@ -1,0 +1,65 @@
+//! `state_blake3`: blake3 over a canonical little-endian encoding of every
+//! field the next step reads. The neighbour list is a cache and is not hashed;
+//! of the pair table only active history is (see `PairHistory::is_active`), so
+//! the hash does not depend on when the list was last rebuilt.
+
+use super::{State, Vec3};
+
+/// Version of the canonical encoding; bump when it changes.
+pub const STATE_ENCODING_VERSION: u32 = 1;
+
+fn put_vec(buf: &mut Vec<u8>, v: &Vec3) {
+    for c in v.iter() {
+        buf.extend_from_slice(&c.to_le_bytes());
+    }
+}
+
+pub fn canonical_bytes(state: &State) -> Vec<u8> {
+    let p = &state.particles;
+    let n = p.len();
+    let mut buf = Vec::with_capacity(64 + n * 140);
+    buf.extend_from_slice(b"drum-state");
+    buf.extend_from_slice(&STATE_ENCODING_VERSION.to_le_bytes());
+    buf.extend_from_slice(&(n as u64).to_le_bytes());
+    buf.extend_from_slice(&state.step.to_le_bytes());
+    buf.push(state.phase as u8);
+    buf.extend_from_slice(&state.spin_start_step.to_le_bytes());
+    buf.extend_from_slice(&state.rng_fill_counter.to_le_bytes());
+    for i in 0..n {
+        put_vec(&mut buf, &p.position[i]);
+        put_vec(&mut buf, &p.velocity[i]);
+        put_vec(&mut buf, &p.angular_velocity[i]);
+        put_vec(&mut buf, &p.force[i]);
+        put_vec(&mut buf, &p.torque[i]);
+        buf.extend_from_slice(&p.radius[i].to_le_bytes());
+        buf.extend_from_slice(&p.mass[i].to_le_bytes());
+        buf.extend_from_slice(&p.inertia[i].to_le_bytes());
+        buf.push(p.class[i]);
+        buf.push(p.wet[i] as u8);
+    }
+    let active: Vec<usize> = (0..state.contacts.pairs.len())
+        .filter(|&k| state.contacts.history[k].is_active())
+        .collect();
+    buf.extend_from_slice(&(active.len() as u64).to_le_bytes());
+    for k in active {
+        let [i, j] = state.contacts.pairs[k];
+        let h = &state.contacts.history[k];
+        buf.extend_from_slice(&i.to_le_bytes());
+        buf.extend_from_slice(&j.to_le_bytes());
+        put_vec(&mut buf, &h.spring);
+        buf.push(h.bridge as u8);
+    }
+    for w in &state.walls {
+        buf.push(w.len);
+        for k in 0..w.len as usize {
+            buf.extend_from_slice(&w.facet[k].to_le_bytes());
+            put_vec(&mut buf, &w.spring[k]);
+        }
+    }
+    buf
+}
+
+/// Hex blake3 of [`canonical_bytes`].
+pub fn state_blake3(state: &State) -> String {
+    blake3::hash(&canonical_bytes(state)).to_hex().to_string()
+}

@@ -1,0 +1,130 @@
+//! State as structure-of-arrays. Everything here is read by the next step;
+//! [`super::hash::state_blake3`] encodes all of it.
+
+use super::Vec3;
+
+/// Particle arrays, indexed by particle id.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Particles {
+    pub position: Vec<Vec3>,
+    pub velocity: Vec<Vec3>,
+    pub angular_velocity: Vec<Vec3>,
+    /// Force at the current positions and half-step velocities [N] (velocity-Verlet carries it).
+    pub force: Vec<Vec3>,
+    pub torque: Vec<Vec3>,
+    /// Size class index into `Params::classes`.
+    pub class: Vec<u8>,
+    pub radius: Vec<f64>,
+    pub mass: Vec<f64>,
+    pub inertia: Vec<f64>,
+    /// Carries liquid (section 2.3).
+    pub wet: Vec<bool>,
+}
+
+impl Particles {
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
+    }
+    pub fn push(&mut self, position: Vec3, class: u8, radius: f64, mass: f64, inertia: f64) {
+        self.position.push(position);
+        self.velocity.push(Vec3::zeros());
+        self.angular_velocity.push(Vec3::zeros());
+        self.force.push(Vec3::zeros());
+        self.torque.push(Vec3::zeros());
+        self.class.push(class);
+        self.radius.push(radius);
+        self.mass.push(mass);
+        self.inertia.push(inertia);
+        self.wet.push(false);
+    }
+}
+
+/// History of one particle pair: the tangential elastic displacement (eq. 3),
+/// kept while in contact, and whether a capillary bridge exists (eq. 4).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PairHistory {
+    pub spring: Vec3,
+    pub bridge: bool,
+}
+
+impl PairHistory {
+    /// Only active history is state; an inactive entry is equivalent to none.
+    pub fn is_active(&self) -> bool {
+        self.bridge || self.spring != Vec3::zeros()
+    }
+}
+
+/// Candidate pairs (i < j) of the neighbour list sorted by (i, j), each with its history.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ContactTable {
+    pub pairs: Vec<[u32; 2]>,
+    pub history: Vec<PairHistory>,
+}
+
+/// Most wall contacts a particle keeps history for.
+pub const MAX_WALL_CONTACTS: usize = 4;
+
+/// Tangential springs of one particle's facet contacts, sorted by facet index.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct WallContacts {
+    pub len: u8,
+    pub facet: [u32; MAX_WALL_CONTACTS],
+    pub spring: [Vec3; MAX_WALL_CONTACTS],
+}
+
+impl WallContacts {
+    pub fn spring_of(&self, facet: u32) -> Vec3 {
+        (0..self.len as usize)
+            .find(|&k| self.facet[k] == facet)
+            .map(|k| self.spring[k])
+            .unwrap_or_else(Vec3::zeros)
+    }
+}
+
+/// Stage of the scenario (fill -> settle -> rotate).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Phase {
+    Settling = 0,
+    Rotating = 1,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct State {
+    pub particles: Particles,
+    pub contacts: ContactTable,
+    pub walls: Vec<WallContacts>,
+    /// Steps taken since the particles were placed.
+    pub step: u64,
+    pub phase: Phase,
+    /// Step at which the drum started to turn (meaningful when rotating).
+    pub spin_start_step: u64,
+    /// Draws taken from the fill stream of the RNG.
+    pub rng_fill_counter: u64,
+}
+
+impl State {
+    /// Drum angle [rad] from the integer step count, never accumulated.
+    pub fn drum_angle(&self, omega: f64, dt: f64) -> f64 {
+        match self.phase {
+            Phase::Settling => 0.0,
+            Phase::Rotating => omega * ((self.step - self.spin_start_step) as f64 * dt),
+        }
+    }
+    pub fn drum_omega(&self, omega: f64) -> f64 {
+        match self.phase {
+            Phase::Settling => 0.0,
+            Phase::Rotating => omega,
+        }
+    }
+    /// Rotations since the drum started turning.
+    pub fn rotations(&self, steps_per_rotation: f64) -> f64 {
+        match self.phase {
+            Phase::Settling => 0.0,
+            Phase::Rotating => (self.step - self.spin_start_step) as f64 / steps_per_rotation,
+        }
+    }
+}

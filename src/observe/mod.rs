@@ -1,0 +1,44 @@
+//! Observables of the bed: energies, speeds, coordination and the free surface.
+
+pub mod surface;
+
+use crate::model::State;
+use crate::reduce;
+
+/// Translational plus rotational kinetic energy [J].
+pub fn kinetic_energy(state: &State) -> f64 {
+    let p = &state.particles;
+    reduce::sum(p.len(), |i| {
+        0.5 * p.mass[i] * p.velocity[i].norm_squared()
+            + 0.5 * p.inertia[i] * p.angular_velocity[i].norm_squared()
+    })
+}
+
+/// Mean particle speed |v| [m/s].
+pub fn mean_speed(state: &State) -> f64 {
+    let p = &state.particles;
+    reduce::sum(p.len(), |i| p.velocity[i].norm()) / p.len() as f64
+}
+
+/// Largest particle speed [m/s] (NaN if any velocity is NaN).
+pub fn max_speed(state: &State) -> f64 {
+    let p = &state.particles;
+    reduce::max(p.len(), |i| p.velocity[i].norm())
+}
+
+/// Mean particle-particle coordination number 2 N_c / N, N_c = pairs in overlap.
+pub fn coordination(state: &State) -> f64 {
+    let p = &state.particles;
+    let c = &state.contacts;
+    let touching = reduce::sum(c.pairs.len(), |k| {
+        let [i, j] = c.pairs[k];
+        let (i, j) = (i as usize, j as usize);
+        let r = p.radius[i] + p.radius[j];
+        if (p.position[i] - p.position[j]).norm_squared() < r * r {
+            1.0
+        } else {
+            0.0
+        }
+    });
+    2.0 * touching / p.len() as f64
+}

@@ -1,0 +1,24 @@
+//! Interaction laws, one file per law, each citing its equation in Vo et al. (2019).
+//!
+//! As in LAMMPS' GRANULAR package, every normal law answers one question through
+//! [`NormalLaw`]: at this gap, what explicit force does it exert along the normal
+//! and what linear damping coefficient does it put on the relative normal
+//! velocity? The engine sums the explicit parts and hands the damping
+//! coefficients to [`crate::physics::damping`], which integrates them stably.
+//! The same laws serve particle pairs and particle-wall contacts.
+
+pub mod spring_dashpot;
+
+/// What a normal law contributes at a given gap.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct NormalResponse {
+    /// Force along the normal n (pointing from j to i) [N]; positive is repulsive.
+    pub force: f64,
+    /// Coefficient c [N s/m] of a force -c v_n on the relative normal velocity v_n.
+    pub damping: f64,
+}
+
+pub trait NormalLaw {
+    /// `gap` is the paper's delta_n [m]: the surface separation, negative in overlap.
+    fn normal(&self, gap: f64) -> NormalResponse;
+}

@@ -1,0 +1,193 @@
+//! Neighbour search: a cell list producing candidate pairs (i < j) sorted by
+//! (i, j), with a Verlet skin. The list is a cache: it is rebuilt when any
+//! particle has moved more than half the skin since the last build, and the
+//! forces do not depend on when that happens (non-touching candidates
+//! contribute nothing). History is carried over by a merge on (i, j).
+
+use crate::model::state::{ContactTable, PairHistory};
+use crate::model::Vec3;
+use rayon::prelude::*;
+
+/// Per-particle index of its pairs, in increasing pair order (CSR):
+/// entries of particle i are `entries[offsets[i]..offsets[i + 1]]`, each the pair index.
+#[derive(Debug, Clone, Default)]
+pub struct PairIndex {
+    pub offsets: Vec<u32>,
+    pub entries: Vec<u32>,
+}
+
+#[derive(Debug, Clone)]
+pub struct NeighbourList {
+    /// Positions at the last build [m].
+    pub reference: Vec<Vec3>,
+    pub skin: f64,
+    /// Centre-to-centre reach beyond r_i + r_j + skin for pairs that may hold a
+    /// longer-range interaction (capillary bridges), by class pair; 0 when dry.
+    pub extra_reach: Vec<f64>,
+    pub index: PairIndex,
+    pub builds: u64,
+    cell_size: f64,
+    lo: Vec3,
+    dims: [usize; 3],
+}
+
+impl NeighbourList {
+    /// `half_extent` bounds |x|, |y| and |z| of the domain (particles outside are clamped into the edge cells).
+    pub fn new(half_extent: Vec3, max_reach: f64, skin: f64, extra_reach: Vec<f64>) -> Self {
+        let cell_size = max_reach;
+        let lo = -half_extent;
+        let dims = [0, 1, 2].map(|k| ((2.0 * half_extent[k] / cell_size).floor() as usize).max(1));
+        NeighbourList {
+            reference: Vec::new(),
+            skin,
+            extra_reach,
+            index: PairIndex::default(),
+            builds: 0,
+            cell_size,
+            lo,
+            dims,
+        }
+    }
+
+    /// Largest squared displacement since the last build exceeds (skin/2)^2?
+    pub fn needs_rebuild(&self, positions: &[Vec3]) -> bool {
+        if self.reference.len() != positions.len() {
+            return true;
+        }
+        let limit = 0.25 * self.skin * self.skin;
+        positions
+            .par_iter()
+            .with_min_len(1024)
+            .zip(self.reference.par_iter())
+            .any(|(p, r)| (p - r).norm_squared() > limit)
+    }
+
+    fn cell_of(&self, p: &Vec3) -> [usize; 3] {
+        [0, 1, 2].map(|k| {
+            let c = ((p[k] - self.lo[k]) / self.cell_size).floor();
+            (c.max(0.0) as usize).min(self.dims[k] - 1)
+        })
+    }
+
+    /// Rebuilds the candidate pairs of `table` from `positions`, keeping the
+    /// history of pairs present before and after (merge on (i, j)).
+    pub fn rebuild(
+        &mut self,
+        positions: &[Vec3],
+        radius: &[f64],
+        class: &[u8],
+        n_classes: usize,
+        table: &mut ContactTable,
+    ) {
+        let n = positions.len();
+        let [nx, ny, nz] = self.dims;
+        let n_cells = nx * ny * nz;
+        // Counting sort of particles into cells (ascending id inside each cell).
+        let cells: Vec<usize> = positions
+            .iter()
+            .map(|p| {
+                let [cx, cy, cz] = self.cell_of(p);
+                (cz * ny + cy) * nx + cx
+            })
+            .collect();
+        let mut start = vec![0u32; n_cells + 1];
+        for &c in &cells {
+            start[c + 1] += 1;
+        }
+        for c in 0..n_cells {
+            start[c + 1] += start[c];
+        }
+        let mut fill = start.clone();
+        let mut members = vec![0u32; n];
+        for (i, &c) in cells.iter().enumerate() {
+            members[fill[c] as usize] = i as u32;
+            fill[c] += 1;
+        }
+        let skin = self.skin;
+        let extra = &self.extra_reach;
+        let this = &*self;
+        let partners: Vec<Vec<u32>> = (0..n)
+            .into_par_iter()
+            .with_min_len(256)
+            .map(|i| {
+                let [cx, cy, cz] = this.cell_of(&positions[i]);
+                let mut out = Vec::new();
+                for z in cz.saturating_sub(1)..=(cz + 1).min(nz - 1) {
+                    for y in cy.saturating_sub(1)..=(cy + 1).min(ny - 1) {
+                        for x in cx.saturating_sub(1)..=(cx + 1).min(nx - 1) {
+                            let c = (z * ny + y) * nx + x;
+                            for &j in &members[start[c] as usize..start[c + 1] as usize] {
+                                if j as usize <= i {
+                                    continue;
+                                }
+                                let j = j as usize;
+                                let reach = radius[i]
+                                    + radius[j]
+                                    + skin
+                                    + extra[class[i] as usize * n_classes + class[j] as usize];
+                                if (positions[i] - positions[j]).norm_squared() < reach * reach {
+                                    out.push(j as u32);
+                                }
+                            }
+                        }
+                    }
+                }
+                out.sort_unstable();
+                out
+            })
+            .collect();
+        let total: usize = partners.iter().map(|v| v.len()).sum();
+        let mut pairs = Vec::with_capacity(total);
+        for (i, list) in partners.iter().enumerate() {
+            for &j in list {
+                pairs.push([i as u32, j]);
+            }
+        }
+        // Carry history over: both lists are sorted by (i, j).
+        let mut history = vec![PairHistory::default(); pairs.len()];
+        let mut k_old = 0;
+        for (k, pair) in pairs.iter().enumerate() {
+            while k_old < table.pairs.len() && table.pairs[k_old] < *pair {
+                k_old += 1;
+            }
+            if k_old < table.pairs.len() && table.pairs[k_old] == *pair {
+                history[k] = table.history[k_old];
+            }
+        }
+        debug_assert!(
+            table
+                .pairs
+                .iter()
+                .zip(&table.history)
+                .filter(|(_, h)| h.is_active())
+                .all(|(p, _)| pairs.binary_search(p).is_ok()),
+            "an active contact fell out of the neighbour list"
+        );
+        table.pairs = pairs;
+        table.history = history;
+        self.index = build_index(n, &table.pairs);
+        self.reference = positions.to_vec();
+        self.builds += 1;
+    }
+}
+
+/// CSR index of pairs per particle, each particle's entries in increasing pair order.
+pub fn build_index(n: usize, pairs: &[[u32; 2]]) -> PairIndex {
+    let mut offsets = vec![0u32; n + 1];
+    for [i, j] in pairs {
+        offsets[*i as usize + 1] += 1;
+        offsets[*j as usize + 1] += 1;
+    }
+    for k in 0..n {
+        offsets[k + 1] += offsets[k];
+    }
+    let mut fill = offsets.clone();
+    let mut entries = vec![0u32; 2 * pairs.len()];
+    for (k, [i, j]) in pairs.iter().enumerate() {
+        entries[fill[*i as usize] as usize] = k as u32;
+        fill[*i as usize] += 1;
+        entries[fill[*j as usize] as usize] = k as u32;
+        fill[*j as usize] += 1;
+    }
+    PairIndex { offsets, entries }
+}

@@ -1,0 +1,216 @@
+//! The run loop: settle, spin up, rotate; health checks; per-rotation rows.
+
+use crate::config::Params;
+use crate::model::hash::state_blake3;
+use crate::model::{Phase, State};
+use crate::observe::{self, surface};
+use crate::physics::Engine;
+
+#[derive(Debug)]
+pub struct RunError(pub String);
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+/// Steps between health checks (NaN, runaway speed, escaped particles).
+pub const HEALTH_CHECK_EVERY: u64 = 500;
+
+pub struct Simulation {
+    pub engine: Engine,
+    pub state: State,
+}
+
+/// One row of `summary.csv`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RotationRow {
+    /// Rotations since the drum started to turn, N_r.
+    pub rotation: f64,
+    pub step: u64,
+    /// Simulated time since the particles were placed [s].
+    pub time: f64,
+    pub kinetic_energy: f64,
+    pub mean_speed: f64,
+    pub coordination: f64,
+    pub surface_angle_deg: f64,
+    pub fill_level: f64,
+    pub state_blake3: String,
+}
+
+#[derive(Debug, Clone)]
+pub struct SettleReport {
+    pub steps: u64,
+    pub time: f64,
+    pub ke_per_particle: f64,
+    pub fill_level: f64,
+    pub surface_angle_deg: f64,
+    pub coordination: f64,
+}
+
+impl Simulation {
+    /// Places the particles and computes the initial forces.
+    pub fn new(params: Params, seed: u64) -> Result<Self, RunError> {
+        let mut state = crate::scenario::fill::place_particles(&params, seed)
+            .map_err(|e| RunError(format!("filling failed: {}", e.0)))?;
+        let mut engine = Engine::new(params, state.particles.len());
+        engine.initial_forces(&mut state);
+        Ok(Simulation { engine, state })
+    }
+
+    pub fn params(&self) -> &Params {
+        &self.engine.params
+    }
+
+    /// Advances `n` steps, checking the state's health every
+    /// [`HEALTH_CHECK_EVERY`] steps and at the end.
+    pub fn run_steps(&mut self, n: u64) -> Result<(), RunError> {
+        let mut done = 0;
+        while done < n {
+            let chunk = (n - done).min(HEALTH_CHECK_EVERY);
+            for _ in 0..chunk {
+                self.engine.step(&mut self.state);
+            }
+            done += chunk;
+            self.check_health()?;
+        }
+        Ok(())
+    }
+
+    /// Stops the run with a diagnostic on NaN, a runaway speed or an escaped particle.
+    pub fn check_health(&self) -> Result<(), RunError> {
+        let p = &self.state.particles;
+        let prm = self.params();
+        let v_scale =
+            prm.drum.omega * prm.drum.radius + (2.0 * prm.drum.gravity * prm.drum.diameter).sqrt();
+        let v_limit = 50.0 * v_scale;
+        let bound_r = prm.drum.radius + prm.d_max;
+        let bound_z = 0.5 * prm.drum.length + prm.d_max;
+        for i in 0..p.len() {
+            let (x, v) = (p.position[i], p.velocity[i]);
+            let speed = v.norm();
+            let bad = if !(x.iter().all(|c| c.is_finite()) && speed.is_finite()) {
+                Some("a non-finite position or velocity (NaN/inf)".to_string())
+            } else if speed > v_limit {
+                Some(format!(
+                    "speed {speed:.3e} m/s, over 50 x the flow's scale {v_scale:.3e} m/s (energy blow-up)"
+                ))
+            } else if (x.x * x.x + x.y * x.y).sqrt() > bound_r || x.z.abs() > bound_z {
+                Some("a position outside the drum (escaped through a facet)".to_string())
+            } else {
+                None
+            };
+            if let Some(what) = bad {
+                return Err(RunError(format!(
+                    "stopped at step {} (t = {:.6e} s): particle {i} (class {}, r = {:.3e} m) has {what}; x = [{:.4e}, {:.4e}, {:.4e}] m, v = [{:.4e}, {:.4e}, {:.4e}] m/s. Check time.dt and the stability ratios printed at start.",
+                    self.state.step,
+                    self.state.step as f64 * prm.dt,
+                    p.class[i],
+                    p.radius[i],
+                    x.x, x.y, x.z, v.x, v.y, v.z
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// Lets the poured particles settle until the mean kinetic energy per
+    /// particle is below `Params::settle_ke_per_particle`, after at least
+    /// `settle_min_time`; fails after `settle_max_time`.
+    pub fn settle(&mut self, mut progress: impl FnMut(f64)) -> Result<SettleReport, RunError> {
+        let prm = self.params().clone();
+        let n = self.state.particles.len() as f64;
+        let chunk =
+            ((0.01 * prm.settle_min_time.max(prm.drum.period) / prm.dt).round() as u64).max(1);
+        let start = self.state.step;
+        loop {
+            self.run_steps(chunk)?;
+            let t = (self.state.step - start) as f64 * prm.dt;
+            let ke = observe::kinetic_energy(&self.state) / n;
+            progress(t / prm.settle_min_time.max(f64::MIN_POSITIVE));
+            if t >= prm.settle_min_time && ke < prm.settle_ke_per_particle {
+                let s = surface::free_surface(
+                    &self.state,
+                    prm.drum.radius,
+                    prm.drum.length,
+                    prm.surface_bin,
+                );
+                return Ok(SettleReport {
+                    steps: self.state.step - start,
+                    time: t,
+                    ke_per_particle: ke,
+                    fill_level: s.map_or(f64::NAN, |s| s.fill_level),
+                    surface_angle_deg: s.map_or(f64::NAN, |s| s.angle_deg),
+                    coordination: observe::coordination(&self.state),
+                });
+            }
+            if t > prm.settle_max_time {
+                return Err(RunError(format!(
+                    "settling did not finish within run.settle_max_falls ({:.4e} s): kinetic energy per particle {ke:.3e} J is still above the threshold {:.3e} J",
+                    prm.settle_max_time, prm.settle_ke_per_particle
+                )));
+            }
+        }
+    }
+
+    /// The drum starts turning at full speed now.
+    pub fn spin_up(&mut self) {
+        self.state.phase = Phase::Rotating;
+        self.state.spin_start_step = self.state.step;
+    }
+
+    /// Step at which `rotations` rotations since spin-up are complete.
+    pub fn rotation_step(&self, rotations: f64) -> u64 {
+        self.state.spin_start_step + (rotations * self.params().steps_per_rotation).round() as u64
+    }
+
+    pub fn row(&self) -> RotationRow {
+        let prm = self.params();
+        let s = surface::free_surface(
+            &self.state,
+            prm.drum.radius,
+            prm.drum.length,
+            prm.surface_bin,
+        );
+        RotationRow {
+            rotation: self.state.rotations(prm.steps_per_rotation),
+            step: self.state.step,
+            time: self.state.step as f64 * prm.dt,
+            kinetic_energy: observe::kinetic_energy(&self.state),
+            mean_speed: observe::mean_speed(&self.state),
+            coordination: observe::coordination(&self.state),
+            surface_angle_deg: s.map_or(f64::NAN, |s| s.angle_deg),
+            fill_level: s.map_or(f64::NAN, |s| s.fill_level),
+            state_blake3: state_blake3(&self.state),
+        }
+    }
+
+    /// Rotates until `until_rotation` rotations since spin-up, calling `on_row`
+    /// at every whole rotation and at the end, and `progress` every health check.
+    pub fn rotate(
+        &mut self,
+        until_rotation: f64,
+        mut on_row: impl FnMut(&RotationRow) -> Result<(), RunError>,
+        mut progress: impl FnMut(u64),
+    ) -> Result<(), RunError> {
+        assert_eq!(self.state.phase, Phase::Rotating);
+        let end = self.rotation_step(until_rotation);
+        let mut k = self
+            .state
+            .rotations(self.params().steps_per_rotation)
+            .floor()
+            + 1.0;
+        while self.state.step < end {
+            let target = self.rotation_step(k).min(end);
+            while self.state.step < target {
+                let n = (target - self.state.step).min(HEALTH_CHECK_EVERY);
+                self.run_steps(n)?;
+                progress(self.state.step);
+            }
+            on_row(&self.row())?;
+            k += 1.0;
+        }
+        Ok(())
+    }
+}
