@@ -41,7 +41,7 @@ pub fn stability_report(p: &Params) -> String {
     format!(
         "time step dt = {:.4e} s; smallest-pair collision time t_c = {:.4e} s (t_c/dt = {:.2})\n\
          stability: sqrt(k_n/m_eff) dt = {:.3} (limit 2), sqrt(k_t/m_t) dt = {:.3} (limit 2), omega dt = {:.3e} rad\n\
-         damping: gamma_n dt/m_eff = {:.3} ({}), gamma_t dt/m_t = {:.3} ({}); per-particle guard bound {:.3} -> guard {}",
+         damping: gamma_n dt/m_eff = {:.3} ({}), gamma_t dt/m_t = {:.3} ({}); stability sum bound {:.3} (limit 0.9) -> guard {}",
         p.dt,
         s.collision_time_min,
         s.collision_time_min / p.dt,
@@ -53,7 +53,7 @@ pub fn stability_report(p: &Params) -> String {
         s.tangential_damping_ratio,
         regime(s.tangential_damping_ratio),
         s.damping_guard_bound,
-        if s.damping_guard { "on" } else { "off" },
+        if s.damping_guard { "can act" } else { "cannot act" },
     )
 }
 

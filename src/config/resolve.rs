@@ -46,8 +46,8 @@ pub struct Stability {
     pub normal_damping_ratio: f64,
     /// gamma_t dt / m_t of the smallest pair (explicit limit 2).
     pub tangential_damping_ratio: f64,
-    /// Upper bound of the per-particle damping sum (see `physics::damping`);
-    /// above 1 the per-particle guard is switched on.
+    /// Upper bound of the per-particle stability sum s_i (see `physics::damping`);
+    /// only above `STABILITY_LIMIT` can the guard scale any contact.
     pub damping_guard_bound: f64,
     pub damping_guard: bool,
 }
@@ -376,7 +376,7 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
         normal_damping_ratio: smallest.gamma_n * dt / smallest.m_eff,
         tangential_damping_ratio: smallest.gamma_t * dt / m_t,
         damping_guard_bound,
-        damping_guard: damping_guard_bound > 1.0,
+        damping_guard: damping_guard_bound > crate::physics::damping::STABILITY_LIMIT,
     };
     if normal_spring_ratio >= 2.0 {
         return Err(ConfigError::new(

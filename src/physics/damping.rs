@@ -1,25 +1,34 @@
-//! Stable integration of stiff pair damping.
+//! Stable integration of stiff contacts: the paper's damping at d_min = 10 um.
 //!
-//! With velocity-Verlet the half-step relative normal velocity of an isolated
-//! pair under a dashpot c obeys v' = (1 - c dt / m_eff) v: explicit damping
-//! diverges once c dt / m_eff > 2. The paper's own values (gamma_n = 5e-5 N s/m,
-//! d_min = 10 um, dt = 1e-7 s) give 5.5 for the smallest pair, and lubrication
-//! near contact (eq. 10) far more. Two measures keep the scheme stable for any c:
+//! With velocity-Verlet the half-step velocities follow v' = v - dt M^-1 (C v + K x):
+//! the explicit dashpot diverges once c dt / m_eff > 2 for an isolated pair, and
+//! the paper's own values (gamma_n = 5e-5 N s/m, d_min = 10 um, dt = 1e-7 s)
+//! give 5.5 for the smallest pair (19 for the tangential dashpot, whose
+//! effective mass is 2/7 m_eff once rotation is counted), lubrication near
+//! contact (eq. 10) far more. Two measures keep the scheme stable:
 //!
-//! 1. **Exact pair decay.** Each pair's coefficient is replaced by
-//!    c_eff = m_eff (1 - exp(-c dt / m_eff)) / dt, which makes the isolated pair's
-//!    relative velocity decay by exactly exp(-c dt / m_eff) per step, the closed
-//!    form of m_eff dv/dt = -c v. For c dt / m_eff << 1, c_eff = c to first order,
-//!    so ordinary damping is unchanged; for large c the pair's relative normal
-//!    velocity is stopped within the step but never reversed.
-//! 2. **Per-particle guard.** A particle with many stiff contacts could still be
-//!    over-corrected by their sum. Gershgorin's theorem bounds the damping
-//!    eigenvalues by 2 max_i s_i / dt with s_i = dt / m_i sum_j max(c_n,ij,
-//!    3.5 c_t,ij) (3.5 = m_i (1/m_i + r_i^2 / I_i), the tangential inverse mass of a
-//!    sphere); scaling every coefficient of pair ij by 1 / max(1, s_i, s_j) keeps
-//!    all eigenvalues of the damping step within the stable range [0, 2] / dt.
-//!    The guard is only evaluated when the a-priori bound [`guard_bound`] (with
-//!    the densest possible neighbourhood) says it could bite.
+//! 1. **Exact pair decay.** Each dashpot coefficient is replaced by
+//!    c_eff = m (1 - exp(-c dt / m)) / dt, so that the isolated pair's relative
+//!    velocity decays by exactly exp(-c dt / m) per step: the closed form of
+//!    m dv/dt = -c v. For c dt / m << 1, c_eff = c to first order, so ordinary
+//!    damping is unchanged; a stiff dashpot stops the pair's relative velocity
+//!    within the step but never reverses it.
+//! 2. **Per-particle stability guard.** For the isolated pair, the discrete
+//!    oscillator z^2 - (2 - lambda dt - w^2 dt^2) z + (1 - lambda dt) = 0 is
+//!    stable (Jury) iff w^2 dt^2 + 2 lambda dt < 4: a heavily damped pair loses
+//!    half of the undamped limit w dt < 2 (the paper's tangential spring, k_t =
+//!    80 N/m, has w dt = 1.75 against a damped limit of 1.41), and a particle
+//!    with several stiff contacts sums them. Gershgorin's theorem bounds the
+//!    eigenvalues of M^-1 C and M^-1 K by twice the row sums, which gives the
+//!    sufficient condition s_i < 1 with
+//!      s_i = 1/m_i sum_j [dt max(c_n, 3.5 c_t) + dt^2 / 2 max(k_n, 3.5 k_t)]
+//!    (3.5 = m_i (1/m_i + r_i^2 / I_i), the tangential inverse mass of a sphere;
+//!    exact for an isolated equal pair). Where s_i or s_j exceeds
+//!    [`STABILITY_LIMIT`], every spring and dashpot coefficient of the contact
+//!    is scaled by STABILITY_LIMIT / max(s_i, s_j), and only there. The
+//!    a-priori bound [`guard_bound`], with the densest possible neighbourhood,
+//!    says at start whether this can happen at all; the Coulomb limit mu f_n
+//!    never changes, only how fast the contact relaxes towards it.
 
 use crate::config::resolve::{kissing_bound, PairCoefficients, SizeClass};
 
@@ -27,6 +36,8 @@ use crate::config::resolve::{kissing_bound, PairCoefficients, SizeClass};
 pub const TANGENTIAL_MASS_FACTOR: f64 = 2.0 / 7.0;
 /// m (1/m + r^2 / I) for a solid sphere.
 pub const TANGENTIAL_INVERSE_MASS_FACTOR: f64 = 3.5;
+/// Largest stability sum s_i left unscaled (a 10 % margin below 1).
+pub const STABILITY_LIMIT: f64 = 0.9;
 
 /// c_eff = m (1 - exp(-c dt / m)) / dt: the coefficient whose explicit step
 /// reproduces the exact exponential decay of the pair's relative velocity.
@@ -37,28 +48,34 @@ pub fn exact_decay_coefficient(c: f64, m_eff: f64, dt: f64) -> f64 {
     }
     let x = c * dt / m_eff;
     if x < 1e-5 {
-        // Series of 1 - exp(-x) to avoid cancellation; exact to f64 here.
+        // Series of 1 - exp(-x), avoiding cancellation; exact to f64 here.
         c * (1.0 - 0.5 * x)
     } else {
         m_eff * (-(-x).exp_m1()) / dt
     }
 }
 
-/// The guard's contribution of one contact to s_i of a particle of mass `m_i`.
+/// One contact's term of s_i, times m_i [kg]: dt max(c_n, 3.5 c_t) + dt^2/2 max(k_n, 3.5 k_t).
 #[inline]
-pub fn guard_share(c_n_eff: f64, c_t_eff: f64, m_i: f64, dt: f64) -> f64 {
-    dt / m_i * c_n_eff.max(TANGENTIAL_INVERSE_MASS_FACTOR * c_t_eff)
+pub fn stability_share(c_n: f64, c_t: f64, k_n: f64, k_t: f64, dt: f64) -> f64 {
+    let t = TANGENTIAL_INVERSE_MASS_FACTOR;
+    dt * c_n.max(t * c_t) + 0.5 * dt * dt * k_n.max(t * k_t)
 }
 
-/// Scale applied to all damping of a contact between particles with guard sums s_i, s_j.
+/// Scale of a contact's coefficients between particles with stability sums s_i, s_j.
 #[inline]
 pub fn guard_scale(s_i: f64, s_j: f64) -> f64 {
-    1.0 / s_i.max(s_j).max(1.0)
+    let s = s_i.max(s_j);
+    if s > STABILITY_LIMIT {
+        STABILITY_LIMIT / s
+    } else {
+        1.0
+    }
 }
 
 /// A-priori upper bound of s_i over all particles, with the largest number of
 /// spheres of each class that can touch one sphere (solid-angle bound) and three
-/// wall facets. The guard is needed only if this exceeds 1.
+/// wall facets. The guard can only act if this exceeds [`STABILITY_LIMIT`].
 pub fn guard_bound(
     classes: &[SizeClass],
     pairs: &[PairCoefficients],
@@ -78,22 +95,21 @@ pub fn guard_bound_with(
     extra_normal: &dyn Fn(usize, usize) -> f64,
 ) -> f64 {
     let nc = classes.len();
+    let share = |p: &PairCoefficients, extra: f64| {
+        let cn = exact_decay_coefficient(p.gamma_n + extra, p.m_eff, dt);
+        let ct = exact_decay_coefficient(p.gamma_t, TANGENTIAL_MASS_FACTOR * p.m_eff, dt);
+        stability_share(cn, ct, p.k_n, p.k_t, dt)
+    };
     let mut bound: f64 = 0.0;
     for a in 0..nc {
         let m = classes[a].mass;
-        let mut worst_pair: f64 = 0.0;
-        for b in 0..nc {
-            let p = &pairs[a * nc + b];
-            let cn = exact_decay_coefficient(p.gamma_n + extra_normal(a, b), p.m_eff, dt);
-            let ct = exact_decay_coefficient(p.gamma_t, TANGENTIAL_MASS_FACTOR * p.m_eff, dt);
-            let share = guard_share(cn, ct, m, dt);
-            worst_pair =
-                worst_pair.max(kissing_bound(classes[a].radius, classes[b].radius) * share);
-        }
-        let w = &walls[a];
-        let cn = exact_decay_coefficient(w.gamma_n, w.m_eff, dt);
-        let ct = exact_decay_coefficient(w.gamma_t, TANGENTIAL_MASS_FACTOR * w.m_eff, dt);
-        bound = bound.max(worst_pair + 3.0 * guard_share(cn, ct, m, dt));
+        let worst_pair = (0..nc)
+            .map(|b| {
+                kissing_bound(classes[a].radius, classes[b].radius)
+                    * share(&pairs[a * nc + b], extra_normal(a, b))
+            })
+            .fold(0.0, f64::max);
+        bound = bound.max((worst_pair + 3.0 * share(&walls[a], 0.0)) / m);
     }
     bound
 }
@@ -115,9 +131,20 @@ mod tests {
         assert_eq!(exact_decay_coefficient(0.0, m, dt), 0.0);
     }
 
+    /// For an isolated equal pair, s < 1 is exactly the Jury condition
+    /// w^2 dt^2 + 2 lambda dt < 4 (w^2 = k / m_eff, lambda = c / m_eff, m_eff = m / 2).
     #[test]
-    fn guard_scale_keeps_sums_at_most_one() {
+    fn stability_sum_of_an_equal_pair_is_the_jury_condition() {
+        let (m, k, c, dt) = (2.0, 3.0, 0.4, 0.7);
+        let s = stability_share(c, 0.0, k, 0.0, dt) / m;
+        let m_eff = m / 2.0;
+        let jury = (k / m_eff * dt * dt + 2.0 * c / m_eff * dt) / 4.0;
+        assert!((s - jury).abs() < 1e-15);
+    }
+
+    #[test]
+    fn guard_scale_keeps_sums_at_the_limit() {
         assert_eq!(guard_scale(0.3, 0.9), 1.0);
-        assert_eq!(guard_scale(4.0, 2.0), 0.25);
+        assert!((guard_scale(1.8, 0.2) - 0.5).abs() < 1e-15);
     }
 }

@@ -29,20 +29,40 @@ use rayon::prelude::*;
 pub struct PairForce {
     pub force: Vec3,
     pub n_cross_ft: Vec3,
+    /// Tangential spring after this step.
+    pub spring: Vec3,
+    /// This contact's term of the stability sums, times the particle mass [kg].
+    pub share: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DampingTreatment {
+    /// Exact pair decay plus the per-particle guard (`damping.rs`).
+    Stable,
+    /// The raw coefficients, explicitly: diverges once c dt / m_eff > 2.
+    Explicit,
 }
 
 /// Minimum particle count per parallel task; large enough that scheduling
 /// costs little, small enough to balance 2 threads on a few thousand particles.
 const MIN_TASK: usize = 128;
 
+#[derive(Clone)]
 pub struct Engine {
     pub params: Params,
     pub mesh: DrumMesh,
     pub neighbours: NeighbourList,
     pair_buffer: Vec<PairForce>,
-    /// Per-particle damping guard sums s_i (stiff damping only).
-    guard_sum: Vec<f64>,
-    gravity: Vec3,
+    /// Per-particle stability sums s_i (`damping.rs`).
+    stability_sum: Vec<f64>,
+    wall_hits: Vec<WallHits>,
+    /// Stability share of one facet contact per class [kg].
+    wall_share: Vec<f64>,
+    /// Gravitational acceleration [m/s^2]; (0, -g, 0) from the config.
+    pub gravity: Vec3,
+    /// How dashpot coefficients enter the step; `Stable` unless a test wants
+    /// to show what the plain explicit update does.
+    pub damping_treatment: DampingTreatment,
     n_classes: usize,
 }
 
@@ -65,14 +85,25 @@ impl Engine {
             0.5 * params.drum.length + params.d_max,
         );
         let neighbours = NeighbourList::new(half, reach, params.skin, vec![0.0; nc * nc]);
+        let wall_share = params
+            .walls
+            .iter()
+            .map(|c| {
+                let (c_n, c_t) = pair_damping(c, -1.0, params.dt, true);
+                damping::stability_share(c_n, c_t, c.k_n, c.k_t, params.dt)
+            })
+            .collect();
         Engine {
             gravity: Vec3::new(0.0, -params.drum.gravity, 0.0),
+            damping_treatment: DampingTreatment::Stable,
             n_classes: nc,
             params,
             mesh,
             neighbours,
             pair_buffer: Vec::new(),
-            guard_sum: vec![0.0; n_particles],
+            stability_sum: vec![0.0; n_particles],
+            wall_hits: vec![WallHits::default(); n_particles],
+            wall_share,
         }
     }
 
@@ -91,6 +122,38 @@ impl Engine {
         self.compute_forces(state, false);
         state.contacts.history = history;
         state.walls = walls;
+    }
+
+    /// Elastic energy stored in normal and tangential springs of particle
+    /// pairs and facet contacts [J] (for energy-conservation checks).
+    pub fn elastic_energy(&self, state: &State) -> f64 {
+        let p = &state.particles;
+        let nc = self.n_classes;
+        let mut e = 0.0;
+        for (k, &[i, j]) in state.contacts.pairs.iter().enumerate() {
+            let (i, j) = (i as usize, j as usize);
+            let c = &self.params.pairs[p.class[i] as usize * nc + p.class[j] as usize];
+            let overlap = p.radius[i] + p.radius[j] - (p.position[i] - p.position[j]).norm();
+            if overlap > 0.0 {
+                e += 0.5 * c.k_n * overlap * overlap;
+            }
+            e += 0.5 * c.k_t * state.contacts.history[k].spring.norm_squared();
+        }
+        let (rot, _) = self.wall_frame(state);
+        for i in 0..p.len() {
+            let c = &self.params.walls[p.class[i] as usize];
+            let mut hits = [EMPTY_HIT; MAX_WALL_HITS];
+            let nh = self
+                .mesh
+                .contacts(rot.inverse() * p.position[i], p.radius[i], &mut hits);
+            for h in &hits[..nh] {
+                e += 0.5 * c.k_n * h.overlap * h.overlap;
+            }
+            for k in 0..state.walls[i].len as usize {
+                e += 0.5 * c.k_t * state.walls[i].spring[k].norm_squared();
+            }
+        }
+        e
     }
 
     fn maybe_rebuild(&mut self, state: &mut State) {
@@ -141,12 +204,18 @@ impl Engine {
 
     /// Computes forces and torques at the current positions and (half-step)
     /// velocities; with `kick`, finishes the step with the second half kick.
+    ///
+    /// Pass 1 computes every pair's force into its buffer slot (history read,
+    /// not written); pass 2 finds each particle's facet contacts and its
+    /// stability sum s_i (`damping.rs`); pass 3 recomputes the few pairs whose
+    /// s_i or s_j exceeds the limit with scaled coefficients and commits the
+    /// pair history; pass 4 gathers per particle and kicks.
     fn compute_forces(&mut self, state: &mut State, kick: bool) {
         let dt = self.params.dt;
         let nc = self.n_classes;
         let (rot, wall_omega) = self.wall_frame(state);
         let to_drum = rot.inverse();
-        let guard = self.params.stability.damping_guard;
+        let stable = self.damping_treatment == DampingTreatment::Stable;
         let State {
             particles: p,
             contacts,
@@ -156,98 +225,93 @@ impl Engine {
         let pairs_coeff = &self.params.pairs;
         let walls_coeff = &self.params.walls;
         let mesh = &self.mesh;
-
-        if guard {
-            self.guard_sum.resize(p.len(), 0.0);
-            let index = &self.neighbours.index;
-            let pos = &p.position;
-            let radius = &p.radius;
-            let class = &p.class;
-            let mass = &p.mass;
-            let pair_list = &contacts.pairs;
-            self.guard_sum
-                .par_iter_mut()
-                .with_min_len(MIN_TASK)
-                .enumerate()
-                .for_each(|(i, s)| {
-                    let mut sum = 0.0;
-                    for &k in
-                        &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize]
-                    {
-                        let [a, b] = pair_list[k as usize];
-                        let (a, b) = (a as usize, b as usize);
-                        let gap = (pos[a] - pos[b]).norm() - radius[a] - radius[b];
-                        let c = &pairs_coeff[class[a] as usize * nc + class[b] as usize];
-                        let (cn, ct) = pair_damping(c, gap, dt);
-                        sum += damping::guard_share(cn, ct, mass[i], dt);
-                    }
-                    let local = to_drum * pos[i];
-                    let mut hits = [EMPTY_HIT; MAX_WALL_HITS];
-                    let nh = mesh.contacts(local, radius[i], &mut hits);
-                    let c = &walls_coeff[class[i] as usize];
-                    for h in &hits[..nh] {
-                        let (cn, ct) = pair_damping(c, -h.overlap, dt);
-                        sum += damping::guard_share(cn, ct, mass[i], dt);
-                    }
-                    *s = sum;
-                });
-        }
-        let guard_sum = &self.guard_sum;
-
-        // Pair forces.
-        self.pair_buffer
-            .resize(contacts.pairs.len(), PairForce::default());
-        {
-            let pos = &p.position;
-            let vel = &p.velocity;
-            let ang = &p.angular_velocity;
-            let radius = &p.radius;
-            let class = &p.class;
-            contacts
-                .pairs
-                .par_iter()
-                .with_min_len(4 * MIN_TASK)
-                .zip(contacts.history.par_iter_mut())
-                .zip(self.pair_buffer.par_iter_mut())
-                .for_each(|((&[i, j], hist), out)| {
-                    let (i, j) = (i as usize, j as usize);
-                    let d = pos[i] - pos[j];
-                    let rsum = radius[i] + radius[j];
-                    let dist2 = d.norm_squared();
-                    if dist2 >= rsum * rsum {
-                        hist.spring = Vec3::zeros();
-                        *out = PairForce::default();
-                        return;
-                    }
-                    let dist = dist2.sqrt();
-                    let n = d / dist;
-                    let v_rel =
-                        vel[i] - vel[j] - (ang[i] * radius[i] + ang[j] * radius[j]).cross(&n);
-                    let cp = ContactPoint {
-                        n,
-                        gap: dist - rsum,
-                        v_rel,
-                    };
-                    let c = &pairs_coeff[class[i] as usize * nc + class[j] as usize];
-                    let scale = if guard {
-                        damping::guard_scale(guard_sum[i], guard_sum[j])
-                    } else {
-                        1.0
-                    };
-                    *out = contact_force(c, &cp, hist, dt, scale);
-                });
-        }
-
-        // Gather, walls, second half kick.
-        let index = &self.neighbours.index;
-        let buffer = &self.pair_buffer;
-        let pair_list = &contacts.pairs;
-        let gravity = self.gravity;
-        let half = 0.5 * dt;
         let pos = &p.position;
+        let vel = &p.velocity;
+        let ang = &p.angular_velocity;
         let radius = &p.radius;
         let class = &p.class;
         let mass = &p.mass;
+        let n = p.position.len();
+
+        let pair_at = |i: usize, j: usize, hist: &PairHistory, scale: f64| -> PairForce {
+            let d = pos[i] - pos[j];
+            let rsum = radius[i] + radius[j];
+            let dist2 = d.norm_squared();
+            if dist2 >= rsum * rsum {
+                return PairForce::default();
+            }
+            let dist = dist2.sqrt();
+            let n = d / dist;
+            let cp = ContactPoint {
+                n,
+                gap: dist - rsum,
+                v_rel: vel[i] - vel[j] - (ang[i] * radius[i] + ang[j] * radius[j]).cross(&n),
+            };
+            let c = &pairs_coeff[class[i] as usize * nc + class[j] as usize];
+            contact_force(c, &cp, hist.spring, dt, scale, stable)
+        };
+
+        // Pass 1: pair forces, unscaled.
+        self.pair_buffer
+            .resize(contacts.pairs.len(), PairForce::default());
+        contacts
+            .pairs
+            .par_iter()
+            .with_min_len(4 * MIN_TASK)
+            .zip(contacts.history.par_iter())
+            .zip(self.pair_buffer.par_iter_mut())
+            .for_each(|((&[i, j], hist), out)| {
+                *out = pair_at(i as usize, j as usize, hist, 1.0);
+            });
+
+        // Pass 2: facet contacts and stability sums.
+        self.wall_hits.resize(n, WallHits::default());
+        self.stability_sum.resize(n, 0.0);
+        let index = &self.neighbours.index;
+        let buffer = &self.pair_buffer;
+        let wall_share = &self.wall_share;
+        self.wall_hits
+            .par_iter_mut()
+            .with_min_len(MIN_TASK)
+            .zip(self.stability_sum.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (hits, s))| {
+                let mut all = [EMPTY_HIT; MAX_WALL_HITS];
+                let found = mesh.contacts(to_drum * pos[i], radius[i], &mut all);
+                hits.len = found.min(MAX_WALL_CONTACTS) as u8;
+                hits.hit[..hits.len as usize].copy_from_slice(&all[..hits.len as usize]);
+                let mut sum = hits.len as f64 * wall_share[class[i] as usize];
+                for &k in &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize] {
+                    sum += buffer[k as usize].share;
+                }
+                *s = sum / mass[i];
+            });
+
+        // Pass 3: rescale where the stability sum exceeds its limit; commit history.
+        let sums = &self.stability_sum;
+        contacts
+            .pairs
+            .par_iter()
+            .with_min_len(4 * MIN_TASK)
+            .zip(contacts.history.par_iter_mut())
+            .zip(self.pair_buffer.par_iter_mut())
+            .for_each(|((&[i, j], hist), out)| {
+                let (i, j) = (i as usize, j as usize);
+                if stable {
+                    let scale = damping::guard_scale(sums[i], sums[j]);
+                    if scale < 1.0 {
+                        *out = pair_at(i, j, hist, scale);
+                    }
+                }
+                hist.spring = out.spring;
+            });
+
+        // Pass 4: gather, facet forces, second half kick.
+        let buffer = &self.pair_buffer;
+        let wall_hits = &self.wall_hits;
+        let pair_list = &contacts.pairs;
+        let gravity = self.gravity;
+        let half = 0.5 * dt;
         let inertia = &p.inertia;
         p.force
             .par_iter_mut()
@@ -270,18 +334,15 @@ impl Engine {
                     }
                     torque -= pf.n_cross_ft * r;
                 }
-                // Facet contacts, computed in the drum frame.
-                let local = to_drum * pos[i];
-                let mut hits = [EMPTY_HIT; MAX_WALL_HITS];
-                let nh = mesh.contacts(local, r, &mut hits);
-                let mut next = WallContacts::default();
                 let c = &walls_coeff[class[i] as usize];
-                let scale = if guard {
-                    damping::guard_scale(guard_sum[i], 0.0)
+                let scale = if stable {
+                    damping::guard_scale(sums[i], 0.0)
                 } else {
                     1.0
                 };
-                for h in hits[..nh].iter().take(MAX_WALL_CONTACTS) {
+                let hits = &wall_hits[i];
+                let mut next = WallContacts::default();
+                for h in &hits.hit[..hits.len as usize] {
                     let n = rot * h.normal;
                     let point = rot * h.point;
                     let wall_velocity = Vec3::new(-point.y, point.x, 0.0) * wall_omega;
@@ -290,16 +351,12 @@ impl Engine {
                         gap: -h.overlap,
                         v_rel: *v - (*w * r).cross(&n) - wall_velocity,
                     };
-                    let mut hist = PairHistory {
-                        spring: wall_hist.spring_of(h.facet),
-                        bridge: false,
-                    };
-                    let pf = contact_force(c, &cp, &mut hist, dt, scale);
+                    let pf = contact_force(c, &cp, wall_hist.spring_of(h.facet), dt, scale, stable);
                     force += pf.force;
                     torque -= pf.n_cross_ft * r;
                     let slot = next.len as usize;
                     next.facet[slot] = h.facet;
-                    next.spring[slot] = hist.spring;
+                    next.spring[slot] = pf.spring;
                     next.len += 1;
                 }
                 *wall_hist = next;
@@ -313,6 +370,22 @@ impl Engine {
     }
 }
 
+/// Facet contacts of one particle found in pass 2, used in pass 4.
+#[derive(Debug, Clone, Copy)]
+struct WallHits {
+    len: u8,
+    hit: [FacetHit; MAX_WALL_CONTACTS],
+}
+
+impl Default for WallHits {
+    fn default() -> Self {
+        WallHits {
+            len: 0,
+            hit: [EMPTY_HIT; MAX_WALL_CONTACTS],
+        }
+    }
+}
+
 const EMPTY_HIT: FacetHit = FacetHit {
     facet: 0,
     overlap: 0.0,
@@ -321,11 +394,15 @@ const EMPTY_HIT: FacetHit = FacetHit {
     feature: Feature::Face,
 };
 
-/// Effective (exact-decay) normal and tangential damping of a contact at `gap`.
+/// Normal and tangential damping of a contact at `gap`: the exact-decay
+/// coefficients when `stable`, else the raw ones.
 #[inline]
-fn pair_damping(c: &PairCoefficients, gap: f64, dt: f64) -> (f64, f64) {
+fn pair_damping(c: &PairCoefficients, gap: f64, dt: f64, stable: bool) -> (f64, f64) {
     if gap >= 0.0 {
         return (0.0, 0.0);
+    }
+    if !stable {
+        return (c.gamma_n, c.gamma_t);
     }
     (
         exact_decay_coefficient(c.gamma_n, c.m_eff, dt),
@@ -333,36 +410,34 @@ fn pair_damping(c: &PairCoefficients, gap: f64, dt: f64) -> (f64, f64) {
     )
 }
 
-/// Spring-dashpot contact with Coulomb friction (eqs. 2-3) at one contact point.
+/// Spring-dashpot contact with Coulomb friction (eqs. 2-3) at one contact point,
+/// from the tangential spring `spring` before this step. `scale` multiplies every
+/// spring and dashpot coefficient (the stability guard of `damping.rs`).
 #[inline]
 fn contact_force(
     c: &PairCoefficients,
     cp: &ContactPoint,
-    hist: &mut PairHistory,
+    spring: Vec3,
     dt: f64,
-    guard_scale: f64,
+    scale: f64,
+    stable: bool,
 ) -> PairForce {
     let law = SpringDashpot {
         k_n: c.k_n,
         gamma_n: c.gamma_n,
     };
     let response = law.normal(cp.gap);
-    let (c_n, c_t) = pair_damping(c, cp.gap, dt);
-    let (c_n, c_t) = (c_n * guard_scale, c_t * guard_scale);
+    let (c_n, c_t) = pair_damping(c, cp.gap, dt, stable);
+    let (c_n, c_t, k_t) = (c_n * scale, c_t * scale, c.k_t * scale);
     let v_n = cp.n.dot(&cp.v_rel);
     let v_t = cp.v_rel - cp.n * v_n;
-    let f_n = clipped_normal_force(response.force, c_n, v_n);
-    let f_t = tangential_force(
-        &mut hist.spring,
-        &cp.n,
-        &v_t,
-        dt,
-        c.k_t,
-        c_t,
-        c.friction * f_n,
-    );
+    let f_n = clipped_normal_force(scale * response.force, c_n, v_n);
+    let mut spring = spring;
+    let f_t = tangential_force(&mut spring, &cp.n, &v_t, dt, k_t, c_t, c.friction * f_n);
     PairForce {
         force: cp.n * f_n + f_t,
         n_cross_ft: cp.n.cross(&f_t),
+        spring,
+        share: damping::stability_share(c_n, c_t, scale * c.k_n, k_t, dt),
     }
 }

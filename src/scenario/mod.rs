@@ -1,5 +1,6 @@
 //! The scenario: fill -> settle -> spin-up -> rotate, and the run loop that
 //! drives the engine and calls the observers at rotation boundaries.
 
+pub mod custom;
 pub mod fill;
 pub mod run;

@@ -1,0 +1,164 @@
+//! The command line: bad input gives a clear error naming key, value and
+//! allowed range, a non-zero exit and no panic; run directories are protected.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn drum(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_drum"))
+        .args(args)
+        .env("RUST_BACKTRACE", "1")
+        .output()
+        .expect("drum runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("drum-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// The quick preset with one line replaced.
+fn config_with(dir: &PathBuf, from: &str, to: &str) -> PathBuf {
+    let text = drum::config::PRESETS
+        .iter()
+        .find(|(n, _)| *n == "quick")
+        .unwrap()
+        .1;
+    assert!(text.contains(from), "preset has {from:?}");
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
+    path
+}
+
+fn assert_clean_error(out: &Output, code: i32, needles: &[&str]) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(code), "stderr: {err}");
+    for n in needles {
+        assert!(err.contains(n), "stderr lacks {n:?}: {err}");
+    }
+    assert!(
+        !err.contains("panicked") && !err.contains("backtrace"),
+        "{err}"
+    );
+}
+
+#[test]
+fn out_of_range_values_name_key_value_and_range() {
+    let dir = scratch("range");
+    let cases = [
+        (
+            "count = 1000",
+            "count = 1",
+            vec!["particles.count", "1", "[2, 10000000]"],
+        ),
+        (
+            "size_ratio = 3.0",
+            "size_ratio = 40.0",
+            vec!["particles.size_ratio", "40", "[1, 20]"],
+        ),
+        (
+            "froude = 0.5",
+            "froude = -1.0",
+            vec!["drum.froude", "-1", "(0, 10]"],
+        ),
+        (
+            "restitution = 0.1",
+            "restitution = 1.5",
+            vec!["contact.restitution", "1.5", "(0, 1]"],
+        ),
+        (
+            "friction = 0.5",
+            "friction = -0.2",
+            vec!["contact.friction", "-0.2", "[0, 10]"],
+        ),
+        (
+            "rotations = 3.0",
+            "rotations = 0.0",
+            vec!["run.rotations", "0", "(0, 1000000]"],
+        ),
+    ];
+    for (from, to, needles) in cases {
+        let path = config_with(&dir, from, to);
+        let out = drum(&["config", path.to_str().unwrap()]);
+        assert_clean_error(&out, 2, &needles);
+    }
+}
+
+#[test]
+fn unknown_and_missing_keys_are_refused() {
+    let dir = scratch("keys");
+    let path = config_with(&dir, "friction = 0.5", "friction = 0.5\nfriktion = 0.4");
+    assert_clean_error(
+        &drum(&["config", path.to_str().unwrap()]),
+        2,
+        &["friktion", "unknown field"],
+    );
+    let path = config_with(&dir, "restitution = 0.1", "");
+    assert_clean_error(
+        &drum(&["config", path.to_str().unwrap()]),
+        2,
+        &["contact.restitution", "required"],
+    );
+    assert_clean_error(
+        &drum(&["config", "/nonexistent/x.toml"]),
+        2,
+        &["cannot read", "/nonexistent/x.toml"],
+    );
+    assert_clean_error(
+        &drum(&["run", "--preset", "nope"]),
+        2,
+        &["--preset", "nope", "paper"],
+    );
+}
+
+#[test]
+fn a_time_step_the_integrator_cannot_hold_is_refused() {
+    let dir = scratch("dt");
+    let path = config_with(&dir, "dt_per_collision_time = 0.05", "dt = 1e-4");
+    assert_clean_error(
+        &drum(&["config", path.to_str().unwrap()]),
+        2,
+        &["time.dt", "limit 2"],
+    );
+}
+
+#[test]
+fn an_existing_run_directory_is_not_overwritten_without_force() {
+    let dir = scratch("force");
+    let out_dir = dir.join("run");
+    std::fs::create_dir_all(&out_dir).unwrap();
+    std::fs::write(out_dir.join("summary.csv"), "precious").unwrap();
+    let out = drum(&[
+        "run",
+        "--preset",
+        "quick",
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--rotations",
+        "0.01",
+    ]);
+    assert_clean_error(&out, 1, &["already exists", "--force"]);
+    assert_eq!(
+        std::fs::read_to_string(out_dir.join("summary.csv")).unwrap(),
+        "precious"
+    );
+}
+
+#[test]
+fn config_prints_every_derived_value() {
+    let out = drum(&["config", "--preset", "paper"]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    for key in [
+        "[derived.drum]",
+        "omega",
+        "steps_per_rotation",
+        "collision_time_min",
+        "damping_guard",
+        "d_mean",
+    ] {
+        assert!(text.contains(key), "missing {key}");
+    }
+}

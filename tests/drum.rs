@@ -1,0 +1,72 @@
+//! Whole-drum tests: determinism across thread counts, the paper's stiff values.
+
+use drum::config::{self, resolve};
+use drum::model::hash::state_blake3;
+use drum::scenario::run::Simulation;
+
+fn run_drum(preset: &str, count: u64, rotations: f64, threads: usize) -> (String, Vec<String>) {
+    let mut c = config::preset(preset).unwrap();
+    c.particles.count = count;
+    let params = resolve(&c).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut sim = Simulation::new(params, c.seed).unwrap();
+        sim.settle(|_| {}).unwrap();
+        sim.spin_up();
+        let mut hashes = Vec::new();
+        sim.rotate(
+            rotations,
+            |row| {
+                hashes.push(row.state_blake3.clone());
+                Ok(())
+            },
+            |_| {},
+        )
+        .unwrap();
+        (state_blake3(&sim.state), hashes)
+    })
+}
+
+#[test]
+fn same_state_blake3_on_one_and_two_threads() {
+    let (one, rows_one) = run_drum("quick", 400, 0.3, 1);
+    let (two, rows_two) = run_drum("quick", 400, 0.3, 2);
+    assert_eq!(one, two);
+    assert_eq!(rows_one, rows_two);
+    // And from run to run.
+    let (again, _) = run_drum("quick", 400, 0.3, 2);
+    assert_eq!(one, again);
+}
+
+#[test]
+fn different_seeds_give_different_states() {
+    let mut c = config::preset("quick").unwrap();
+    c.particles.count = 200;
+    let params = resolve(&c).unwrap();
+    let a = Simulation::new(params.clone(), 1).unwrap();
+    let b = Simulation::new(params, 2).unwrap();
+    assert_ne!(state_blake3(&a.state), state_blake3(&b.state));
+}
+
+/// Table 1 at d_min = 10 um, dt = 1e-7 s (gamma_n dt / m_eff = 5.5): a bed of
+/// 500 particles pours, settles and flows without tripping the health checks.
+#[test]
+fn paper_values_pour_settle_and_flow() {
+    let mut c = config::preset("paper").unwrap();
+    c.particles.count = 500;
+    let params = resolve(&c).unwrap();
+    assert!(params.stability.damping_guard);
+    let mut sim = Simulation::new(params, c.seed).unwrap();
+    let settle = sim.settle(|_| {}).expect("settles");
+    assert!(
+        settle.coordination > 2.0,
+        "a settled bed has contacts: z = {}",
+        settle.coordination
+    );
+    sim.spin_up();
+    sim.rotate(0.25, |_| Ok(()), |_| {})
+        .expect("flows without blow-up");
+}

@@ -1,0 +1,230 @@
+//! Two-body and single-particle tests of the engine against closed forms.
+
+use drum::config::{self, resolve, Params};
+use drum::model::{State, Vec3};
+use drum::physics::{DampingTreatment, Engine};
+use drum::scenario::custom::{build, refresh_forces, Placed};
+
+/// The `quick` preset resolved with a chosen damping and friction; a 1 mm
+/// smallest class; drum at rest.
+fn params_with(restitution: Option<f64>, friction: f64) -> Params {
+    let mut c = config::preset("quick").unwrap();
+    c.contact.friction = friction;
+    c.contact.wall_friction = Some(friction);
+    match restitution {
+        Some(e) => c.contact.restitution = Some(e),
+        None => {
+            c.contact.damping = config::schema::DampingModel::Constant;
+            c.contact.gamma_n = Some(0.0);
+            c.contact.gamma_t = Some(0.0);
+        }
+    }
+    c.time.dt_per_collision_time = 0.02;
+    resolve(&c).unwrap()
+}
+
+fn two_spheres(params: Params, speed: f64) -> (Engine, State) {
+    let r = params.classes[0].radius;
+    let gap = 0.2 * r;
+    let placed = [
+        Placed {
+            position: Vec3::new(-(r + 0.5 * gap), 0.0, 0.0),
+            velocity: Vec3::new(speed, 0.0, 0.0),
+            class: 0,
+        },
+        Placed {
+            position: Vec3::new(r + 0.5 * gap, 0.0, 0.0),
+            velocity: Vec3::new(-speed, 0.0, 0.0),
+            class: 0,
+        },
+    ];
+    let (mut engine, mut state) = build(params, &placed);
+    engine.gravity = Vec3::zeros();
+    refresh_forces(&mut engine, &mut state);
+    (engine, state)
+}
+
+/// Runs a head-on collision; returns (restitution, contact duration [s]).
+fn collide(engine: &mut Engine, state: &mut State, speed: f64) -> (f64, f64) {
+    let mut touching_steps = 0u64;
+    for _ in 0..200_000 {
+        engine.step(state);
+        if state.particles.force[0].norm() > 0.0 {
+            touching_steps += 1;
+        }
+        let x = &state.particles.position;
+        let gap = (x[1] - x[0]).norm() - 2.0 * state.particles.radius[0];
+        if touching_steps > 0 && gap > 0.0 {
+            break;
+        }
+    }
+    let v = &state.particles.velocity;
+    let e = (v[1].x - v[0].x) / (2.0 * speed);
+    (e, touching_steps as f64 * engine.params.dt)
+}
+
+/// Closed form of the linear spring-dashpot collision whose force is clipped
+/// at zero: delta(t) = v0/w e^{-b t} sin(w t); the force k delta + c delta'
+/// vanishes at w t_c = pi - atan(2 b w / (w^2 - b^2)), and the restitution is
+/// the separating speed then, -delta'(t_c) / v0.
+fn clipped_spring_dashpot(k: f64, c: f64, m: f64) -> (f64, f64) {
+    let b = c / (2.0 * m);
+    let w = (k / m - b * b).sqrt();
+    let t_c = (std::f64::consts::PI - (2.0 * b * w).atan2(w * w - b * b)) / w;
+    let rate = (-b * t_c).exp() * ((w * t_c).cos() - b / w * (w * t_c).sin());
+    (-rate, t_c)
+}
+
+#[test]
+fn head_on_collision_matches_restitution_and_contact_time() {
+    for e_target in [0.1, 0.5, 0.9] {
+        let params = params_with(Some(e_target), 0.5);
+        let pc = *params.pair(0, 0);
+        let speed = 0.05;
+        let (mut engine, mut state) = two_spheres(params, speed);
+        let (e, t) = collide(&mut engine, &mut state, speed);
+        let (e_ref, t_ref) = clipped_spring_dashpot(pc.k_n, pc.gamma_n, pc.m_eff);
+        // dt = t_c/50: velocity-Verlet errors are O((w dt)^2) ~ 0.4 % on e;
+        // the duration is counted in whole steps, so +-1 step = 2 %.
+        assert!(
+            (e - e_ref).abs() < 0.01 * e_ref,
+            "e = {e}, closed form {e_ref}"
+        );
+        assert!(
+            (t - t_ref).abs() <= 1.01 * engine.params.dt,
+            "t_c = {t}, closed form {t_ref}"
+        );
+        // The clipped law separates earlier than the unclipped half period.
+        assert!(t_ref < std::f64::consts::PI / (pc.k_n / pc.m_eff).sqrt());
+    }
+}
+
+#[test]
+fn energy_is_conserved_without_damping() {
+    let params = params_with(None, 0.0);
+    let speed = 0.05;
+    let (mut engine, mut state) = two_spheres(params, speed);
+    let e0 = drum::observe::kinetic_energy(&state) + engine.elastic_energy(&state);
+    let mut worst: f64 = 0.0;
+    for _ in 0..3000 {
+        engine.step(&mut state);
+        let e = drum::observe::kinetic_energy(&state) + engine.elastic_energy(&state);
+        worst = worst.max((e / e0 - 1.0).abs());
+    }
+    // Velocity-Verlet keeps the energy within O((w dt)^2) = (pi/50)^2 ~ 4e-3
+    // during contact; entering and leaving the contact between two steps costs
+    // O((w dt)^3) ~ 2.5e-4 each, which is what remains after the collision.
+    let wdt = std::f64::consts::PI / 50.0;
+    assert!(worst < wdt * wdt, "largest relative energy error {worst}");
+    let e_end = drum::observe::kinetic_energy(&state);
+    assert!(
+        (e_end / e0 - 1.0).abs() < wdt.powi(3),
+        "after the collision KE ratio {}",
+        e_end / e0
+    );
+}
+
+/// A sphere resting on a facet of the drum with gravity tilted by `phi` from
+/// the facet normal. Rotation is blocked (huge inertia) so that the sphere can
+/// only stick or slide, as a block would: the Coulomb law of eq. (3) then says
+/// stick for tan(phi) < mu, slide with a = g (sin phi - mu cos phi) above.
+fn slide_distance(phi_deg: f64, mu: f64, time: f64) -> (f64, f64) {
+    let params = params_with(Some(0.1), mu);
+    let g = 9.81;
+    let mesh =
+        drum::geometry::DrumMesh::new(params.drum.radius, params.drum.length, params.drum.sides);
+    let facet = mesh.facets[4 * (3 * params.drum.sides as usize / 4) + 2].clone();
+    let centroid = (facet.a + facet.b + facet.c) / 3.0;
+    let tangent = Vec3::z().cross(&facet.normal).normalize();
+    let r = params.classes[0].radius;
+    let m = params.classes[0].mass;
+    let phi = phi_deg.to_radians();
+    let overlap = m * g * phi.cos() / params.pairs[0].k_n;
+    let placed = [Placed {
+        position: centroid + facet.normal * (r - overlap),
+        velocity: Vec3::zeros(),
+        class: 0,
+    }];
+    let (mut engine, mut state) = build(params, &placed);
+    state.particles.inertia[0] = 1e30;
+    engine.gravity = (-facet.normal * phi.cos() + tangent * phi.sin()) * g;
+    refresh_forces(&mut engine, &mut state);
+    let x0 = state.particles.position[0];
+    let steps = (time / engine.params.dt).round() as u64;
+    for _ in 0..steps {
+        engine.step(&mut state);
+    }
+    let moved = (state.particles.position[0] - x0).dot(&tangent);
+    let expected = 0.5 * g * (phi.sin() - mu * phi.cos()).max(0.0) * time * time;
+    (moved, expected)
+}
+
+#[test]
+fn particle_on_tilted_facet_sticks_below_friction_angle_and_slides_above() {
+    let mu = 0.5; // friction angle atan(0.5) = 26.57 deg
+    let time = 0.02;
+    let (stuck, _) = slide_distance(24.0, mu, time);
+    // Sticking: only the elastic creep of the tangential spring, mg sin(phi)/k_t ~ 1e-8 m.
+    assert!(
+        stuck.abs() < 1e-7,
+        "moved {stuck} m below the friction angle"
+    );
+    let (slid, expected) = slide_distance(35.0, mu, time);
+    assert!(
+        (slid - expected).abs() < 0.02 * expected,
+        "slid {slid} m, expected {expected} m"
+    );
+}
+
+/// The paper's Table 1 damping at d_min = 10 um, dt = 1e-7 s: gamma_n dt / m_eff = 5.5
+/// for the smallest pair, so an explicit dashpot multiplies the relative velocity
+/// by |1 - 5.5| per step. Our treatment must stay bounded and the explicit one must not.
+#[test]
+fn paper_damping_is_stable_where_explicit_damping_diverges() {
+    let mut c = config::preset("paper").unwrap();
+    c.particles.count = 500;
+    let params = resolve(&c).unwrap();
+    assert!(params.stability.normal_damping_ratio > 5.0);
+    let run = |treatment: DampingTreatment| {
+        let r = params.classes[0].radius;
+        let placed = [
+            Placed {
+                position: Vec3::new(-r * 1.001, 0.0, 0.0),
+                velocity: Vec3::new(1e-3, 0.0, 0.0),
+                class: 0,
+            },
+            Placed {
+                position: Vec3::new(r * 1.001, 0.0, 0.0),
+                velocity: Vec3::new(-1e-3, 0.0, 0.0),
+                class: 0,
+            },
+        ];
+        let (mut engine, mut state) = build(params.clone(), &placed);
+        engine.gravity = Vec3::zeros();
+        engine.damping_treatment = treatment;
+        refresh_forces(&mut engine, &mut state);
+        let mut peak: f64 = 0.0;
+        for _ in 0..2000 {
+            engine.step(&mut state);
+            let v = (state.particles.velocity[0] - state.particles.velocity[1]).norm();
+            peak = peak.max(v);
+            if !v.is_finite() || v > 1e3 {
+                return f64::INFINITY;
+            }
+        }
+        peak
+    };
+    let v0 = 2e-3;
+    let stable = run(DampingTreatment::Stable);
+    assert!(
+        stable <= v0 * (1.0 + 1e-9),
+        "relative speed grew from {v0} to {stable}"
+    );
+    // Explicitly, the dashpot reverses the approach at 4.5 times its speed
+    // (restitution > 1, energy created); the clipped force then lets go.
+    let explicit = run(DampingTreatment::Explicit);
+    assert!(
+        explicit > 2.0 * v0,
+        "explicit damping stayed bounded ({explicit}): the test lost its point"
+    );
+}
