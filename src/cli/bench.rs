@@ -76,6 +76,7 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
     for &t in &threads {
         let pool = thread_pool(Some(t))?;
         sim.state = start_state.clone();
+        sim.engine.timings = Default::default();
         let wall = pool.install(|| -> Result<f64, crate::scenario::run::RunError> {
             let clock = Instant::now();
             sim.run_steps(args.steps)?;
@@ -86,6 +87,11 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
         println!(
             "threads={t} particles={n} steps={} wall_s={wall:.3} neighbour_builds={} particle_steps_per_s={last:.4e}",
             args.steps, sim.engine.neighbours.builds
+        );
+        let tm = sim.engine.timings;
+        println!(
+            "  phases [s]: kick+drift {:.3}, neighbours {:.3}, pair forces {:.3}, walls+sums {:.3}, rescale+commit {:.3}, gather+kick {:.3}",
+            tm.kick_and_drift, tm.neighbours, tm.pair_forces, tm.walls_and_sums, tm.rescale_and_commit, tm.gather_and_kick
         );
     }
     println!("particle_steps_per_s={last:.4e}");

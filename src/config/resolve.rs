@@ -29,6 +29,10 @@ pub struct PairCoefficients {
     /// Tangential dashpot gamma_t [N s/m], eq. (3).
     pub gamma_t: f64,
     pub friction: f64,
+    /// gamma_n replaced by its exact-decay coefficient for this dt [N s/m] (`physics::damping`).
+    pub gamma_n_eff: f64,
+    /// gamma_t replaced by its exact-decay coefficient for this dt, with m_t = 2/7 m_eff [N s/m].
+    pub gamma_t_eff: f64,
 }
 
 /// Printed at start: what the explicit integrator can and cannot hold.
@@ -320,6 +324,8 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
                 gamma_n,
                 gamma_t,
                 friction: mu,
+                gamma_n_eff: 0.0,
+                gamma_t_eff: 0.0,
             });
         }
         let m_eff = classes[a].mass;
@@ -335,6 +341,8 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
             gamma_n,
             gamma_t,
             friction: mu_wall,
+            gamma_n_eff: 0.0,
+            gamma_t_eff: 0.0,
         });
     }
 
@@ -357,6 +365,11 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
             )? * collision_time_min
         }
     };
+    for p in pairs.iter_mut().chain(walls.iter_mut()) {
+        use crate::physics::damping::{exact_decay_coefficient, TANGENTIAL_MASS_FACTOR};
+        p.gamma_n_eff = exact_decay_coefficient(p.gamma_n, p.m_eff, dt);
+        p.gamma_t_eff = exact_decay_coefficient(p.gamma_t, TANGENTIAL_MASS_FACTOR * p.m_eff, dt);
+    }
     let smallest = pairs
         .iter()
         .chain(walls.iter())

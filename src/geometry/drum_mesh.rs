@@ -92,8 +92,8 @@ impl DrumMesh {
     /// when the sphere has no face contact, and a point shared by several facets
     /// counts once. In a convex container the closest boundary point of an inner
     /// sphere is always on a face, so edges and vertices never double-count.
-    /// Returns the number of hits written into `out`.
-    pub fn contacts(&self, p: Vec3, r: f64, out: &mut [FacetHit; MAX_WALL_HITS]) -> usize {
+    /// Returns the number of hits written into `out` (at most its length).
+    pub fn contacts(&self, p: Vec3, r: f64, out: &mut [FacetHit]) -> usize {
         let n = self.sides as i64;
         let w = 2.0 * PI / n as f64;
         let rho = (p.x * p.x + p.y * p.y).sqrt();
@@ -160,7 +160,7 @@ impl DrumMesh {
                 }
             });
             let wanted = h.feature == Feature::Face || !has_face;
-            if wanted && !duplicate {
+            if wanted && !duplicate && kept < out.len() {
                 out[kept] = h;
                 kept += 1;
             }

@@ -8,8 +8,12 @@ use crate::model::state::{ContactTable, PairHistory};
 use crate::model::Vec3;
 use rayon::prelude::*;
 
+/// Flag of a [`PairIndex`] entry whose particle is the pair's second (j).
+pub const SECOND: u32 = 1 << 31;
+
 /// Per-particle index of its pairs, in increasing pair order (CSR):
-/// entries of particle i are `entries[offsets[i]..offsets[i + 1]]`, each the pair index.
+/// entries of particle i are `entries[offsets[i]..offsets[i + 1]]`, each the
+/// pair index, with [`SECOND`] set where i is the pair's j.
 #[derive(Debug, Clone, Default)]
 pub struct PairIndex {
     pub offsets: Vec<u32>,
@@ -32,9 +36,10 @@ pub struct NeighbourList {
 }
 
 impl NeighbourList {
-    /// `half_extent` bounds |x|, |y| and |z| of the domain (particles outside are clamped into the edge cells).
-    pub fn new(half_extent: Vec3, max_reach: f64, skin: f64, extra_reach: Vec<f64>) -> Self {
-        let cell_size = max_reach;
+    /// `half_extent` bounds |x|, |y| and |z| of the domain (particles outside
+    /// are clamped into the edge cells); `cell_size` is the reach of the
+    /// smallest pair, 2 r_min + skin.
+    pub fn new(half_extent: Vec3, cell_size: f64, skin: f64, extra_reach: Vec<f64>) -> Self {
         let lo = -half_extent;
         let dims = [0, 1, 2].map(|k| ((2.0 * half_extent[k] / cell_size).floor() as usize).max(1));
         NeighbourList {
@@ -71,6 +76,11 @@ impl NeighbourList {
 
     /// Rebuilds the candidate pairs of `table` from `positions`, keeping the
     /// history of pairs present before and after (merge on (i, j)).
+    ///
+    /// Each pair is found by its larger particle (the lower id on a tie),
+    /// which searches the cells within its own reach 2 r_i + skin + extra:
+    /// with a wide size distribution the many small particles then look only
+    /// at their nearest cells and only the few large ones search far.
     pub fn rebuild(
         &mut self,
         positions: &[Vec3],
@@ -105,43 +115,59 @@ impl NeighbourList {
         }
         let skin = self.skin;
         let extra = &self.extra_reach;
+        let max_extra = extra.iter().copied().fold(0.0, f64::max);
         let this = &*self;
-        let partners: Vec<Vec<u32>> = (0..n)
+        let found: Vec<Vec<[u32; 2]>> = (0..n)
             .into_par_iter()
             .with_min_len(256)
             .map(|i| {
+                let search = 2.0 * radius[i] + skin + max_extra;
+                let span = (search / this.cell_size).ceil() as usize;
                 let [cx, cy, cz] = this.cell_of(&positions[i]);
                 let mut out = Vec::new();
-                for z in cz.saturating_sub(1)..=(cz + 1).min(nz - 1) {
-                    for y in cy.saturating_sub(1)..=(cy + 1).min(ny - 1) {
-                        for x in cx.saturating_sub(1)..=(cx + 1).min(nx - 1) {
-                            let c = (z * ny + y) * nx + x;
-                            for &j in &members[start[c] as usize..start[c + 1] as usize] {
-                                if j as usize <= i {
-                                    continue;
-                                }
-                                let j = j as usize;
-                                let reach = radius[i]
-                                    + radius[j]
-                                    + skin
-                                    + extra[class[i] as usize * n_classes + class[j] as usize];
-                                if (positions[i] - positions[j]).norm_squared() < reach * reach {
-                                    out.push(j as u32);
-                                }
+                for z in cz.saturating_sub(span)..=(cz + span).min(nz - 1) {
+                    for y in cy.saturating_sub(span)..=(cy + span).min(ny - 1) {
+                        let row = (z * ny + y) * nx;
+                        let (x0, x1) = (cx.saturating_sub(span), (cx + span).min(nx - 1));
+                        for &j in &members[start[row + x0] as usize..start[row + x1 + 1] as usize] {
+                            let j = j as usize;
+                            let owns = radius[i] > radius[j] || (radius[i] == radius[j] && i < j);
+                            if !owns {
+                                continue;
+                            }
+                            let reach = radius[i]
+                                + radius[j]
+                                + skin
+                                + extra[class[i] as usize * n_classes + class[j] as usize];
+                            if (positions[i] - positions[j]).norm_squared() < reach * reach {
+                                out.push([i.min(j) as u32, i.max(j) as u32]);
                             }
                         }
                     }
                 }
-                out.sort_unstable();
                 out
             })
             .collect();
-        let total: usize = partners.iter().map(|v| v.len()).sum();
-        let mut pairs = Vec::with_capacity(total);
-        for (i, list) in partners.iter().enumerate() {
-            for &j in list {
-                pairs.push([i as u32, j]);
+        // Counting sort by first index, then each bucket by second: sorted by (i, j).
+        let mut first_start = vec![0usize; n + 1];
+        for list in &found {
+            for p in list {
+                first_start[p[0] as usize + 1] += 1;
             }
+        }
+        for i in 0..n {
+            first_start[i + 1] += first_start[i];
+        }
+        let mut pairs = vec![[0u32; 2]; first_start[n]];
+        let mut cursor = first_start.clone();
+        for list in &found {
+            for p in list {
+                pairs[cursor[p[0] as usize]] = *p;
+                cursor[p[0] as usize] += 1;
+            }
+        }
+        for i in 0..n {
+            pairs[first_start[i]..first_start[i + 1]].sort_unstable();
         }
         // Carry history over: both lists are sorted by (i, j).
         let mut history = vec![PairHistory::default(); pairs.len()];
@@ -186,7 +212,7 @@ pub fn build_index(n: usize, pairs: &[[u32; 2]]) -> PairIndex {
     for (k, [i, j]) in pairs.iter().enumerate() {
         entries[fill[*i as usize] as usize] = k as u32;
         fill[*i as usize] += 1;
-        entries[fill[*j as usize] as usize] = k as u32;
+        entries[fill[*j as usize] as usize] = k as u32 | SECOND;
         fill[*j as usize] += 1;
     }
     PairIndex { offsets, entries }

@@ -11,10 +11,10 @@
 //! sum runs in a fixed order, so the result is bitwise independent of the
 //! number of threads.
 
-use super::damping::{self, exact_decay_coefficient, TANGENTIAL_MASS_FACTOR};
+use super::damping;
 use super::laws::spring_dashpot::{clipped_normal_force, tangential_force, SpringDashpot};
 use super::laws::NormalLaw;
-use super::neighbours::NeighbourList;
+use super::neighbours::{NeighbourList, SECOND};
 use crate::config::resolve::PairCoefficients;
 use crate::config::Params;
 use crate::geometry::{DrumMesh, FacetHit, Feature, MAX_WALL_HITS};
@@ -22,6 +22,7 @@ use crate::model::state::{PairHistory, WallContacts, MAX_WALL_CONTACTS};
 use crate::model::{State, Vec3};
 use nalgebra::Rotation3;
 use rayon::prelude::*;
+use std::time::Instant;
 
 /// A pair's contribution: force on i (j gets the opposite) and n x f_t, from
 /// which the torques -r_i (n x f_t) on i and -r_j (n x f_t) on j follow.
@@ -29,10 +30,27 @@ use rayon::prelude::*;
 pub struct PairForce {
     pub force: Vec3,
     pub n_cross_ft: Vec3,
+}
+
+/// What one contact evaluation yields.
+#[derive(Debug, Clone, Copy, Default)]
+struct ContactResult {
+    force: PairForce,
     /// Tangential spring after this step.
-    pub spring: Vec3,
+    spring: Vec3,
     /// This contact's term of the stability sums, times the particle mass [kg].
-    pub share: f64,
+    share: f64,
+}
+
+/// Accumulated wall-clock time per phase of the step [s].
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PhaseTimes {
+    pub kick_and_drift: f64,
+    pub neighbours: f64,
+    pub pair_forces: f64,
+    pub walls_and_sums: f64,
+    pub rescale_and_commit: f64,
+    pub gather_and_kick: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -47,12 +65,20 @@ pub enum DampingTreatment {
 /// costs little, small enough to balance 2 threads on a few thousand particles.
 const MIN_TASK: usize = 128;
 
+/// Length of the fixed chunks a particle pass is cut into: a few per thread,
+/// so that rayon schedules a handful of large tasks per pass.
+fn chunk_len(n: usize) -> usize {
+    n.div_ceil(4 * rayon::current_num_threads()).max(MIN_TASK)
+}
+
 #[derive(Clone)]
 pub struct Engine {
     pub params: Params,
     pub mesh: DrumMesh,
     pub neighbours: NeighbourList,
-    pair_buffer: Vec<PairForce>,
+    pair_force: Vec<PairForce>,
+    pair_spring: Vec<Vec3>,
+    pair_share: Vec<f64>,
     /// Per-particle stability sums s_i (`damping.rs`).
     stability_sum: Vec<f64>,
     wall_hits: Vec<WallHits>,
@@ -60,6 +86,8 @@ pub struct Engine {
     wall_share: Vec<f64>,
     /// Gravitational acceleration [m/s^2]; (0, -g, 0) from the config.
     pub gravity: Vec3,
+    /// Wall-clock seconds spent in each phase (for `drum bench`; not state).
+    pub timings: PhaseTimes,
     /// How dashpot coefficients enter the step; `Stable` unless a test wants
     /// to show what the plain explicit update does.
     pub damping_treatment: DampingTreatment,
@@ -78,29 +106,32 @@ impl Engine {
     pub fn new(params: Params, n_particles: usize) -> Self {
         let mesh = DrumMesh::new(params.drum.radius, params.drum.length, params.drum.sides);
         let nc = params.n_classes();
-        let reach = params.d_max + params.skin;
+        let cell = params.d_min + params.skin;
         let half = Vec3::new(
             params.drum.radius + params.d_max,
             params.drum.radius + params.d_max,
             0.5 * params.drum.length + params.d_max,
         );
-        let neighbours = NeighbourList::new(half, reach, params.skin, vec![0.0; nc * nc]);
+        let neighbours = NeighbourList::new(half, cell, params.skin, vec![0.0; nc * nc]);
         let wall_share = params
             .walls
             .iter()
             .map(|c| {
-                let (c_n, c_t) = pair_damping(c, -1.0, params.dt, true);
+                let (c_n, c_t) = pair_damping(c, -1.0, true);
                 damping::stability_share(c_n, c_t, c.k_n, c.k_t, params.dt)
             })
             .collect();
         Engine {
             gravity: Vec3::new(0.0, -params.drum.gravity, 0.0),
             damping_treatment: DampingTreatment::Stable,
+            timings: PhaseTimes::default(),
             n_classes: nc,
             params,
             mesh,
             neighbours,
-            pair_buffer: Vec::new(),
+            pair_force: Vec::new(),
+            pair_spring: Vec::new(),
+            pair_share: Vec::new(),
             stability_sum: vec![0.0; n_particles],
             wall_hits: vec![WallHits::default(); n_particles],
             wall_share,
@@ -172,6 +203,7 @@ impl Engine {
     pub fn step(&mut self, state: &mut State) {
         let dt = self.params.dt;
         let half = 0.5 * dt;
+        let clock = Instant::now();
         {
             let p = &mut state.particles;
             p.position
@@ -189,8 +221,11 @@ impl Engine {
                     *x += *v * dt;
                 });
         }
+        self.timings.kick_and_drift += clock.elapsed().as_secs_f64();
         state.step += 1;
+        let clock = Instant::now();
         self.maybe_rebuild(state);
+        self.timings.neighbours += clock.elapsed().as_secs_f64();
         self.compute_forces(state, true);
     }
 
@@ -233,12 +268,12 @@ impl Engine {
         let mass = &p.mass;
         let n = p.position.len();
 
-        let pair_at = |i: usize, j: usize, hist: &PairHistory, scale: f64| -> PairForce {
+        let pair_at = |i: usize, j: usize, hist: &PairHistory, scale: f64| -> ContactResult {
             let d = pos[i] - pos[j];
             let rsum = radius[i] + radius[j];
             let dist2 = d.norm_squared();
             if dist2 >= rsum * rsum {
-                return PairForce::default();
+                return ContactResult::default();
             }
             let dist = dist2.sqrt();
             let n = d / dist;
@@ -251,24 +286,32 @@ impl Engine {
             contact_force(c, &cp, hist.spring, dt, scale, stable)
         };
 
+        let clock = Instant::now();
         // Pass 1: pair forces, unscaled.
-        self.pair_buffer
-            .resize(contacts.pairs.len(), PairForce::default());
+        let np = contacts.pairs.len();
+        self.pair_force.resize(np, PairForce::default());
+        self.pair_spring.resize(np, Vec3::zeros());
+        self.pair_share.resize(np, 0.0);
         contacts
             .pairs
             .par_iter()
             .with_min_len(4 * MIN_TASK)
             .zip(contacts.history.par_iter())
-            .zip(self.pair_buffer.par_iter_mut())
-            .for_each(|((&[i, j], hist), out)| {
-                *out = pair_at(i as usize, j as usize, hist, 1.0);
+            .zip(self.pair_force.par_iter_mut())
+            .zip(self.pair_spring.par_iter_mut())
+            .zip(self.pair_share.par_iter_mut())
+            .for_each(|((((&[i, j], hist), force), spring), share)| {
+                let r = pair_at(i as usize, j as usize, hist, 1.0);
+                *force = r.force;
+                *spring = r.spring;
+                *share = r.share;
             });
-
+        let t1 = Instant::now();
         // Pass 2: facet contacts and stability sums.
         self.wall_hits.resize(n, WallHits::default());
         self.stability_sum.resize(n, 0.0);
         let index = &self.neighbours.index;
-        let buffer = &self.pair_buffer;
+        let shares = &self.pair_share;
         let wall_share = &self.wall_share;
         self.wall_hits
             .par_iter_mut()
@@ -276,17 +319,14 @@ impl Engine {
             .zip(self.stability_sum.par_iter_mut())
             .enumerate()
             .for_each(|(i, (hits, s))| {
-                let mut all = [EMPTY_HIT; MAX_WALL_HITS];
-                let found = mesh.contacts(to_drum * pos[i], radius[i], &mut all);
-                hits.len = found.min(MAX_WALL_CONTACTS) as u8;
-                hits.hit[..hits.len as usize].copy_from_slice(&all[..hits.len as usize]);
+                hits.len = mesh.contacts(to_drum * pos[i], radius[i], &mut hits.hit) as u8;
                 let mut sum = hits.len as f64 * wall_share[class[i] as usize];
-                for &k in &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize] {
-                    sum += buffer[k as usize].share;
+                for &e in &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize] {
+                    sum += shares[(e & !SECOND) as usize];
                 }
                 *s = sum / mass[i];
             });
-
+        let t2 = Instant::now();
         // Pass 3: rescale where the stability sum exceeds its limit; commit history.
         let sums = &self.stability_sum;
         contacts
@@ -294,79 +334,94 @@ impl Engine {
             .par_iter()
             .with_min_len(4 * MIN_TASK)
             .zip(contacts.history.par_iter_mut())
-            .zip(self.pair_buffer.par_iter_mut())
-            .for_each(|((&[i, j], hist), out)| {
+            .zip(self.pair_force.par_iter_mut())
+            .zip(self.pair_spring.par_iter())
+            .for_each(|(((&[i, j], hist), force), spring)| {
                 let (i, j) = (i as usize, j as usize);
                 if stable {
                     let scale = damping::guard_scale(sums[i], sums[j]);
                     if scale < 1.0 {
-                        *out = pair_at(i, j, hist, scale);
+                        let r = pair_at(i, j, hist, scale);
+                        *force = r.force;
+                        hist.spring = r.spring;
+                        return;
                     }
                 }
-                hist.spring = out.spring;
+                hist.spring = *spring;
             });
-
+        let t3 = Instant::now();
         // Pass 4: gather, facet forces, second half kick.
-        let buffer = &self.pair_buffer;
+        let buffer = &self.pair_force;
         let wall_hits = &self.wall_hits;
-        let pair_list = &contacts.pairs;
         let gravity = self.gravity;
         let half = 0.5 * dt;
         let inertia = &p.inertia;
+        let chunk = chunk_len(n);
         p.force
-            .par_iter_mut()
-            .with_min_len(MIN_TASK)
-            .zip(p.torque.par_iter_mut())
-            .zip(p.velocity.par_iter_mut())
-            .zip(p.angular_velocity.par_iter_mut())
-            .zip(walls.par_iter_mut())
+            .par_chunks_mut(chunk)
+            .zip(p.torque.par_chunks_mut(chunk))
+            .zip(p.velocity.par_chunks_mut(chunk))
+            .zip(p.angular_velocity.par_chunks_mut(chunk))
+            .zip(walls.par_chunks_mut(chunk))
             .enumerate()
-            .for_each(|(i, ((((f, t), v), w), wall_hist))| {
-                let r = radius[i];
-                let mut force = gravity * mass[i];
-                let mut torque = Vec3::zeros();
-                for &k in &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize] {
-                    let pf = &buffer[k as usize];
-                    if pair_list[k as usize][0] as usize == i {
-                        force += pf.force;
-                    } else {
-                        force -= pf.force;
+            .for_each(|(c_index, ((((fs, ts), vs), ws), wall_hists))| {
+                for (local, f) in fs.iter_mut().enumerate() {
+                    let i = c_index * chunk + local;
+                    let (t, v, w, wall_hist) = (&mut ts[local], &mut vs[local], &mut ws[local], &mut wall_hists[local]);
+                    let r = radius[i];
+                    let mut force = gravity * mass[i];
+                    let mut torque = Vec3::zeros();
+                    for &e in &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize] {
+                        let pf = &buffer[(e & !SECOND) as usize];
+                        if e & SECOND == 0 {
+                            force += pf.force;
+                        } else {
+                            force -= pf.force;
+                        }
+                        torque -= pf.n_cross_ft * r;
                     }
-                    torque -= pf.n_cross_ft * r;
-                }
-                let c = &walls_coeff[class[i] as usize];
-                let scale = if stable {
-                    damping::guard_scale(sums[i], 0.0)
-                } else {
-                    1.0
-                };
-                let hits = &wall_hits[i];
-                let mut next = WallContacts::default();
-                for h in &hits.hit[..hits.len as usize] {
-                    let n = rot * h.normal;
-                    let point = rot * h.point;
-                    let wall_velocity = Vec3::new(-point.y, point.x, 0.0) * wall_omega;
-                    let cp = ContactPoint {
-                        n,
-                        gap: -h.overlap,
-                        v_rel: *v - (*w * r).cross(&n) - wall_velocity,
-                    };
-                    let pf = contact_force(c, &cp, wall_hist.spring_of(h.facet), dt, scale, stable);
-                    force += pf.force;
-                    torque -= pf.n_cross_ft * r;
-                    let slot = next.len as usize;
-                    next.facet[slot] = h.facet;
-                    next.spring[slot] = pf.spring;
-                    next.len += 1;
-                }
-                *wall_hist = next;
-                *f = force;
-                *t = torque;
-                if kick {
-                    *v += force * (half / mass[i]);
-                    *w += torque * (half / inertia[i]);
+                    let hits = &wall_hits[i];
+                    if hits.len > 0 || wall_hist.len > 0 {
+                        let c = &walls_coeff[class[i] as usize];
+                        let scale = if stable {
+                            damping::guard_scale(sums[i], 0.0)
+                        } else {
+                            1.0
+                        };
+                        let mut next = WallContacts::default();
+                        for h in &hits.hit[..hits.len as usize] {
+                            let n = rot * h.normal;
+                            let point = rot * h.point;
+                            let wall_velocity = Vec3::new(-point.y, point.x, 0.0) * wall_omega;
+                            let cp = ContactPoint {
+                                n,
+                                gap: -h.overlap,
+                                v_rel: *v - (*w * r).cross(&n) - wall_velocity,
+                            };
+                            let res = contact_force(c, &cp, wall_hist.spring_of(h.facet), dt, scale, stable);
+                            force += res.force.force;
+                            torque -= res.force.n_cross_ft * r;
+                            let slot = next.len as usize;
+                            next.facet[slot] = h.facet;
+                            next.spring[slot] = res.spring;
+                            next.len += 1;
+                        }
+                        *wall_hist = next;
+                    }
+                    *f = force;
+                    *t = torque;
+                    if kick {
+                        *v += force * (half / mass[i]);
+                        *w += torque * (half / inertia[i]);
+                    }
                 }
             });
+        let t4 = Instant::now();
+        let tm = &mut self.timings;
+        tm.pair_forces += (t1 - clock).as_secs_f64();
+        tm.walls_and_sums += (t2 - t1).as_secs_f64();
+        tm.rescale_and_commit += (t3 - t2).as_secs_f64();
+        tm.gather_and_kick += (t4 - t3).as_secs_f64();
     }
 }
 
@@ -397,17 +452,14 @@ const EMPTY_HIT: FacetHit = FacetHit {
 /// Normal and tangential damping of a contact at `gap`: the exact-decay
 /// coefficients when `stable`, else the raw ones.
 #[inline]
-fn pair_damping(c: &PairCoefficients, gap: f64, dt: f64, stable: bool) -> (f64, f64) {
+fn pair_damping(c: &PairCoefficients, gap: f64, stable: bool) -> (f64, f64) {
     if gap >= 0.0 {
         return (0.0, 0.0);
     }
     if !stable {
         return (c.gamma_n, c.gamma_t);
     }
-    (
-        exact_decay_coefficient(c.gamma_n, c.m_eff, dt),
-        exact_decay_coefficient(c.gamma_t, TANGENTIAL_MASS_FACTOR * c.m_eff, dt),
-    )
+    (c.gamma_n_eff, c.gamma_t_eff)
 }
 
 /// Spring-dashpot contact with Coulomb friction (eqs. 2-3) at one contact point,
@@ -421,22 +473,24 @@ fn contact_force(
     dt: f64,
     scale: f64,
     stable: bool,
-) -> PairForce {
+) -> ContactResult {
     let law = SpringDashpot {
         k_n: c.k_n,
         gamma_n: c.gamma_n,
     };
     let response = law.normal(cp.gap);
-    let (c_n, c_t) = pair_damping(c, cp.gap, dt, stable);
+    let (c_n, c_t) = pair_damping(c, cp.gap, stable);
     let (c_n, c_t, k_t) = (c_n * scale, c_t * scale, c.k_t * scale);
     let v_n = cp.n.dot(&cp.v_rel);
     let v_t = cp.v_rel - cp.n * v_n;
     let f_n = clipped_normal_force(scale * response.force, c_n, v_n);
     let mut spring = spring;
     let f_t = tangential_force(&mut spring, &cp.n, &v_t, dt, k_t, c_t, c.friction * f_n);
-    PairForce {
-        force: cp.n * f_n + f_t,
-        n_cross_ft: cp.n.cross(&f_t),
+    ContactResult {
+        force: PairForce {
+            force: cp.n * f_n + f_t,
+            n_cross_ft: cp.n.cross(&f_t),
+        },
         spring,
         share: damping::stability_share(c_n, c_t, scale * c.k_n, k_t, dt),
     }
