@@ -70,3 +70,30 @@ fn paper_values_pour_settle_and_flow() {
     sim.rotate(0.25, |_| Ok(()), |_| {})
         .expect("flows without blow-up");
 }
+
+/// The neighbour list and the storage order are caches: rebuilding them at
+/// arbitrary steps (as a resumed run does on its first step) leaves every bit
+/// of the state as it is.
+#[test]
+fn neighbour_rebuilds_at_arbitrary_steps_do_not_change_the_state() {
+    let mut c = config::preset("quick").unwrap();
+    c.particles.count = 300;
+    let params = resolve(&c).unwrap();
+    let mut sim = Simulation::new(params, c.seed).unwrap();
+    sim.settle(|_| {}).unwrap();
+    sim.spin_up();
+    sim.run_steps(2000).unwrap();
+    let mut other = Simulation {
+        engine: sim.engine.clone(),
+        state: sim.state.clone(),
+    };
+    for k in 0..3000u64 {
+        if k % 397 == 0 {
+            other.engine.invalidate_neighbours();
+        }
+        other.engine.step(&mut other.state);
+        sim.engine.step(&mut sim.state);
+    }
+    assert!(other.engine.neighbours.builds > sim.engine.neighbours.builds);
+    assert_eq!(state_blake3(&sim.state), state_blake3(&other.state));
+}

@@ -1,7 +1,9 @@
 //! `state_blake3`: blake3 over a canonical little-endian encoding of every
-//! field the next step reads. The neighbour list is a cache and is not hashed;
-//! of the pair table only active history is (see `PairHistory::is_active`), so
-//! the hash does not depend on when the list was last rebuilt.
+//! field the next step reads, in particle-id order. The neighbour list and the
+//! storage order are caches and are not hashed; of the pair table only active
+//! history is (see `PairHistory::is_active`), keyed by particle ids, so the
+//! hash depends on neither when the list was last rebuilt nor how particles
+//! happen to be stored.
 
 use super::{State, Vec3};
 
@@ -25,7 +27,9 @@ pub fn canonical_bytes(state: &State) -> Vec<u8> {
     buf.push(state.phase as u8);
     buf.extend_from_slice(&state.spin_start_step.to_le_bytes());
     buf.extend_from_slice(&state.rng_fill_counter.to_le_bytes());
-    for i in 0..n {
+    let by_id = p.by_id();
+    for &k in &by_id {
+        let i = k as usize;
         put_vec(&mut buf, &p.position[i]);
         put_vec(&mut buf, &p.velocity[i]);
         put_vec(&mut buf, &p.angular_velocity[i]);
@@ -37,19 +41,16 @@ pub fn canonical_bytes(state: &State) -> Vec<u8> {
         buf.push(p.class[i]);
         buf.push(p.wet[i] as u8);
     }
-    let active: Vec<usize> = (0..state.contacts.pairs.len())
-        .filter(|&k| state.contacts.history[k].is_active())
-        .collect();
+    let active = state.active_contacts_by_id();
     buf.extend_from_slice(&(active.len() as u64).to_le_bytes());
-    for k in active {
-        let [i, j] = state.contacts.pairs[k];
-        let h = &state.contacts.history[k];
-        buf.extend_from_slice(&i.to_le_bytes());
-        buf.extend_from_slice(&j.to_le_bytes());
+    for ([a, b], h) in active {
+        buf.extend_from_slice(&a.to_le_bytes());
+        buf.extend_from_slice(&b.to_le_bytes());
         put_vec(&mut buf, &h.spring);
         buf.push(h.bridge as u8);
     }
-    for w in &state.walls {
+    for &k in &by_id {
+        let w = &state.walls[k as usize];
         buf.push(w.len);
         for k in 0..w.len as usize {
             buf.extend_from_slice(&w.facet[k].to_le_bytes());

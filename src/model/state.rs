@@ -19,6 +19,10 @@ pub struct Particles {
     pub inertia: Vec<f64>,
     /// Carries liquid (section 2.3).
     pub wet: Vec<bool>,
+    /// The particle's permanent id. Storage order is spatial (re-sorted at
+    /// neighbour-list builds for cache locality); everything that leaves the
+    /// engine (hash, files, reductions) is ordered by id.
+    pub id: Vec<u32>,
 }
 
 impl Particles {
@@ -39,11 +43,47 @@ impl Particles {
         self.mass.push(mass);
         self.inertia.push(inertia);
         self.wet.push(false);
+        self.id.push(self.id.len() as u32);
+    }
+
+    /// Storage index of every id: `by_id()[id]`.
+    pub fn by_id(&self) -> Vec<u32> {
+        let mut order = vec![0u32; self.len()];
+        for (k, &id) in self.id.iter().enumerate() {
+            order[id as usize] = k as u32;
+        }
+        order
+    }
+
+    /// Storage index of particle `id`.
+    pub fn index_of(&self, id: u32) -> usize {
+        self.id.iter().position(|&x| x == id).expect("id exists")
+    }
+
+    /// Reorders every array so that new index k holds old index `perm[k]`.
+    pub fn permute(&mut self, perm: &[u32]) {
+        fn apply<T: Copy>(v: &mut Vec<T>, perm: &[u32]) {
+            let old = std::mem::take(v);
+            *v = perm.iter().map(|&k| old[k as usize]).collect();
+        }
+        apply(&mut self.position, perm);
+        apply(&mut self.velocity, perm);
+        apply(&mut self.angular_velocity, perm);
+        apply(&mut self.force, perm);
+        apply(&mut self.torque, perm);
+        apply(&mut self.class, perm);
+        apply(&mut self.radius, perm);
+        apply(&mut self.mass, perm);
+        apply(&mut self.inertia, perm);
+        apply(&mut self.wet, perm);
+        apply(&mut self.id, perm);
     }
 }
 
 /// History of one particle pair: the tangential elastic displacement (eq. 3),
 /// kept while in contact, and whether a capillary bridge exists (eq. 4).
+/// In the contact table the spring is that of storage particle i relative to
+/// j; in canonical (id-keyed) form that of the lower id relative to the higher.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct PairHistory {
     pub spring: Vec3,
@@ -57,7 +97,8 @@ impl PairHistory {
     }
 }
 
-/// Candidate pairs (i < j) of the neighbour list sorted by (i, j), each with its history.
+/// Candidate pairs (storage indices i < j) of the neighbour list sorted by
+/// (i, j), each with its history.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ContactTable {
     pub pairs: Vec<[u32; 2]>,
@@ -107,6 +148,29 @@ pub struct State {
 }
 
 impl State {
+    /// Active pair history keyed by (lower id, higher id), sorted: the
+    /// storage-order-free form of the contact table.
+    pub fn active_contacts_by_id(&self) -> Vec<([u32; 2], PairHistory)> {
+        let id = &self.particles.id;
+        let mut out: Vec<([u32; 2], PairHistory)> = self
+            .contacts
+            .pairs
+            .iter()
+            .zip(&self.contacts.history)
+            .filter(|(_, h)| h.is_active())
+            .map(|(&[i, j], h)| {
+                let (a, b) = (id[i as usize], id[j as usize]);
+                let mut h = *h;
+                if a > b {
+                    h.spring = -h.spring;
+                }
+                ([a.min(b), a.max(b)], h)
+            })
+            .collect();
+        out.sort_unstable_by_key(|(k, _)| *k);
+        out
+    }
+
     /// Drum angle [rad] from the integer step count, never accumulated.
     pub fn drum_angle(&self, omega: f64, dt: f64) -> f64 {
         match self.phase {

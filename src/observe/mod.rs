@@ -1,4 +1,6 @@
 //! Observables of the bed: energies, speeds, coordination and the free surface.
+//! Sums run over particles in id order (fixed chunks), so they do not depend
+//! on the storage order or the thread count.
 
 pub mod surface;
 
@@ -8,7 +10,9 @@ use crate::reduce;
 /// Translational plus rotational kinetic energy [J].
 pub fn kinetic_energy(state: &State) -> f64 {
     let p = &state.particles;
-    reduce::sum(p.len(), |i| {
+    let by_id = p.by_id();
+    reduce::sum(p.len(), |k| {
+        let i = by_id[k] as usize;
         0.5 * p.mass[i] * p.velocity[i].norm_squared()
             + 0.5 * p.inertia[i] * p.angular_velocity[i].norm_squared()
     })
@@ -17,7 +21,8 @@ pub fn kinetic_energy(state: &State) -> f64 {
 /// Mean particle speed |v| [m/s].
 pub fn mean_speed(state: &State) -> f64 {
     let p = &state.particles;
-    reduce::sum(p.len(), |i| p.velocity[i].norm()) / p.len() as f64
+    let by_id = p.by_id();
+    reduce::sum(p.len(), |k| p.velocity[by_id[k] as usize].norm()) / p.len() as f64
 }
 
 /// Largest particle speed [m/s] (NaN if any velocity is NaN).

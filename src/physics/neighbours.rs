@@ -2,9 +2,10 @@
 //! (i, j), with a Verlet skin. The list is a cache: it is rebuilt when any
 //! particle has moved more than half the skin since the last build, and the
 //! forces do not depend on when that happens (non-touching candidates
-//! contribute nothing). History is carried over by a merge on (i, j).
+//! contribute nothing, and every particle sums its pairs in the order of its
+//! partners' ids). At each build the particles are also re-sorted in storage
+//! by cell, so that the pairs of a chunk of particles mostly stay inside it.
 
-use crate::model::state::{ContactTable, PairHistory};
 use crate::model::Vec3;
 use rayon::prelude::*;
 
@@ -74,8 +75,29 @@ impl NeighbourList {
         })
     }
 
-    /// Rebuilds the candidate pairs of `table` from `positions`, keeping the
-    /// history of pairs present before and after (merge on (i, j)).
+    /// Storage order for a build: particles sorted by cell (z, y, x), by id
+    /// inside a cell. Depends only on positions and ids, never on the current
+    /// storage order. Returns `perm`, new index k holding old index `perm[k]`.
+    pub fn spatial_order(&self, positions: &[Vec3], id: &[u32]) -> Vec<u32> {
+        let [nx, ny, _] = self.dims;
+        let mut by_id = vec![0u32; id.len()];
+        for (k, &i) in id.iter().enumerate() {
+            by_id[i as usize] = k as u32;
+        }
+        let mut keyed: Vec<(usize, u32)> = by_id
+            .iter()
+            .map(|&k| {
+                let [cx, cy, cz] = self.cell_of(&positions[k as usize]);
+                ((cz * ny + cy) * nx + cx, k)
+            })
+            .collect();
+        // Stable sort by cell: ties keep ascending id.
+        keyed.sort_by_key(|&(cell, _)| cell);
+        keyed.into_iter().map(|(_, k)| k).collect()
+    }
+
+    /// Rebuilds the candidate pairs (i < j, sorted) from `positions` and the
+    /// per-particle index, each particle's entries in ascending partner id.
     ///
     /// Each pair is found by its larger particle (the lower id on a tie),
     /// which searches the cells within its own reach 2 r_i + skin + extra:
@@ -86,9 +108,9 @@ impl NeighbourList {
         positions: &[Vec3],
         radius: &[f64],
         class: &[u8],
+        id: &[u32],
         n_classes: usize,
-        table: &mut ContactTable,
-    ) {
+    ) -> Vec<[u32; 2]> {
         let n = positions.len();
         let [nx, ny, nz] = self.dims;
         let n_cells = nx * ny * nz;
@@ -131,7 +153,8 @@ impl NeighbourList {
                         let (x0, x1) = (cx.saturating_sub(span), (cx + span).min(nx - 1));
                         for &j in &members[start[row + x0] as usize..start[row + x1 + 1] as usize] {
                             let j = j as usize;
-                            let owns = radius[i] > radius[j] || (radius[i] == radius[j] && i < j);
+                            let owns =
+                                radius[i] > radius[j] || (radius[i] == radius[j] && id[i] < id[j]);
                             if !owns {
                                 continue;
                             }
@@ -169,36 +192,16 @@ impl NeighbourList {
         for i in 0..n {
             pairs[first_start[i]..first_start[i + 1]].sort_unstable();
         }
-        // Carry history over: both lists are sorted by (i, j).
-        let mut history = vec![PairHistory::default(); pairs.len()];
-        let mut k_old = 0;
-        for (k, pair) in pairs.iter().enumerate() {
-            while k_old < table.pairs.len() && table.pairs[k_old] < *pair {
-                k_old += 1;
-            }
-            if k_old < table.pairs.len() && table.pairs[k_old] == *pair {
-                history[k] = table.history[k_old];
-            }
-        }
-        debug_assert!(
-            table
-                .pairs
-                .iter()
-                .zip(&table.history)
-                .filter(|(_, h)| h.is_active())
-                .all(|(p, _)| pairs.binary_search(p).is_ok()),
-            "an active contact fell out of the neighbour list"
-        );
-        table.pairs = pairs;
-        table.history = history;
-        self.index = build_index(n, &table.pairs);
+        self.index = build_index(n, &pairs, id);
         self.reference = positions.to_vec();
         self.builds += 1;
+        pairs
     }
 }
 
-/// CSR index of pairs per particle, each particle's entries in increasing pair order.
-pub fn build_index(n: usize, pairs: &[[u32; 2]]) -> PairIndex {
+/// CSR index of pairs per particle, each particle's entries in ascending id
+/// of the partner, so that sums over a particle's pairs have a fixed order.
+pub fn build_index(n: usize, pairs: &[[u32; 2]], id: &[u32]) -> PairIndex {
     let mut offsets = vec![0u32; n + 1];
     for [i, j] in pairs {
         offsets[*i as usize + 1] += 1;
@@ -214,6 +217,13 @@ pub fn build_index(n: usize, pairs: &[[u32; 2]]) -> PairIndex {
         fill[*i as usize] += 1;
         entries[fill[*j as usize] as usize] = k as u32 | SECOND;
         fill[*j as usize] += 1;
+    }
+    for i in 0..n {
+        let partner_id = |e: &u32| {
+            let [a, b] = pairs[(e & !SECOND) as usize];
+            id[if e & SECOND != 0 { a } else { b } as usize]
+        };
+        entries[offsets[i] as usize..offsets[i + 1] as usize].sort_unstable_by_key(partner_id);
     }
     PairIndex { offsets, entries }
 }

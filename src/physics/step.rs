@@ -141,18 +141,47 @@ impl Engine {
     /// Forces at the current state without advancing time, so that
     /// velocity-Verlet has f(t) for a freshly built state. History is left as it was.
     pub fn initial_forces(&mut self, state: &mut State) {
-        self.neighbours.rebuild(
-            &state.particles.position,
-            &state.particles.radius,
-            &state.particles.class,
-            self.n_classes,
-            &mut state.contacts,
-        );
+        self.rebuild_neighbours(state);
         let history = state.contacts.history.clone();
         let walls = state.walls.clone();
         self.compute_forces(state, false);
         state.contacts.history = history;
         state.walls = walls;
+    }
+
+    /// Re-sorts the particles in storage by cell, rebuilds the candidate
+    /// pairs and carries the active pair history over by particle ids.
+    fn rebuild_neighbours(&mut self, state: &mut State) {
+        let active = state.active_contacts_by_id();
+        let perm = self
+            .neighbours
+            .spatial_order(&state.particles.position, &state.particles.id);
+        state.particles.permute(&perm);
+        let old_walls = std::mem::take(&mut state.walls);
+        state.walls = perm.iter().map(|&k| old_walls[k as usize]).collect();
+        let p = &state.particles;
+        let pairs =
+            self.neighbours
+                .rebuild(&p.position, &p.radius, &p.class, &p.id, self.n_classes);
+        let mut history = vec![PairHistory::default(); pairs.len()];
+        let mut found = 0;
+        for (k, &[i, j]) in pairs.iter().enumerate() {
+            let (a, b) = (p.id[i as usize], p.id[j as usize]);
+            if let Ok(at) = active.binary_search_by_key(&[a.min(b), a.max(b)], |(key, _)| *key) {
+                history[k] = active[at].1;
+                if a > b {
+                    history[k].spring = -history[k].spring;
+                }
+                found += 1;
+            }
+        }
+        debug_assert_eq!(
+            found,
+            active.len(),
+            "an active contact fell out of the neighbour list"
+        );
+        state.contacts.pairs = pairs;
+        state.contacts.history = history;
     }
 
     /// Elastic energy stored in normal and tangential springs of particle
@@ -187,15 +216,15 @@ impl Engine {
         e
     }
 
+    /// Forgets the neighbour list, so that the next step rebuilds it (and
+    /// re-sorts the storage) as a freshly resumed run would.
+    pub fn invalidate_neighbours(&mut self) {
+        self.neighbours.reference.clear();
+    }
+
     fn maybe_rebuild(&mut self, state: &mut State) {
         if self.neighbours.needs_rebuild(&state.particles.position) {
-            self.neighbours.rebuild(
-                &state.particles.position,
-                &state.particles.radius,
-                &state.particles.class,
-                self.n_classes,
-                &mut state.contacts,
-            );
+            self.rebuild_neighbours(state);
         }
     }
 
@@ -268,6 +297,10 @@ impl Engine {
         let mass = &p.mass;
         let n = p.position.len();
 
+        // The force on storage particle i of pair (i, j). Every operation is
+        // exactly antisymmetric under swapping i and j, so the result does not
+        // depend on storage order; only the stored spring's sign does, which
+        // `State::active_contacts_by_id` and `rebuild_neighbours` account for.
         let pair_at = |i: usize, j: usize, hist: &PairHistory, scale: f64| -> ContactResult {
             let d = pos[i] - pos[j];
             let rsum = radius[i] + radius[j];
@@ -285,7 +318,6 @@ impl Engine {
             let c = &pairs_coeff[class[i] as usize * nc + class[j] as usize];
             contact_force(c, &cp, hist.spring, dt, scale, stable)
         };
-
         let clock = Instant::now();
         // Pass 1: pair forces, unscaled.
         let np = contacts.pairs.len();
@@ -367,11 +399,18 @@ impl Engine {
             .for_each(|(c_index, ((((fs, ts), vs), ws), wall_hists))| {
                 for (local, f) in fs.iter_mut().enumerate() {
                     let i = c_index * chunk + local;
-                    let (t, v, w, wall_hist) = (&mut ts[local], &mut vs[local], &mut ws[local], &mut wall_hists[local]);
+                    let (t, v, w, wall_hist) = (
+                        &mut ts[local],
+                        &mut vs[local],
+                        &mut ws[local],
+                        &mut wall_hists[local],
+                    );
                     let r = radius[i];
                     let mut force = gravity * mass[i];
                     let mut torque = Vec3::zeros();
-                    for &e in &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize] {
+                    for &e in
+                        &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize]
+                    {
                         let pf = &buffer[(e & !SECOND) as usize];
                         if e & SECOND == 0 {
                             force += pf.force;
@@ -398,7 +437,14 @@ impl Engine {
                                 gap: -h.overlap,
                                 v_rel: *v - (*w * r).cross(&n) - wall_velocity,
                             };
-                            let res = contact_force(c, &cp, wall_hist.spring_of(h.facet), dt, scale, stable);
+                            let res = contact_force(
+                                c,
+                                &cp,
+                                wall_hist.spring_of(h.facet),
+                                dt,
+                                scale,
+                                stable,
+                            );
                             force += res.force.force;
                             torque -= res.force.n_cross_ft * r;
                             let slot = next.len as usize;

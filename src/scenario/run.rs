@@ -87,7 +87,8 @@ impl Simulation {
         let v_limit = 50.0 * v_scale;
         let bound_r = prm.drum.radius + prm.d_max;
         let bound_z = 0.5 * prm.drum.length + prm.d_max;
-        for i in 0..p.len() {
+        for &k in &p.by_id() {
+            let i = k as usize;
             let (x, v) = (p.position[i], p.velocity[i]);
             let speed = v.norm();
             let bad = if !(x.iter().all(|c| c.is_finite()) && speed.is_finite()) {
@@ -103,9 +104,10 @@ impl Simulation {
             };
             if let Some(what) = bad {
                 return Err(RunError(format!(
-                    "stopped at step {} (t = {:.6e} s): particle {i} (class {}, r = {:.3e} m) has {what}; x = [{:.4e}, {:.4e}, {:.4e}] m, v = [{:.4e}, {:.4e}, {:.4e}] m/s. Check time.dt and the stability ratios printed at start.",
+                    "stopped at step {} (t = {:.6e} s): particle {} (class {}, r = {:.3e} m) has {what}; x = [{:.4e}, {:.4e}, {:.4e}] m, v = [{:.4e}, {:.4e}, {:.4e}] m/s. Check time.dt and the stability ratios printed at start.",
                     self.state.step,
                     self.state.step as f64 * prm.dt,
+                    p.id[i],
                     p.class[i],
                     p.radius[i],
                     x.x, x.y, x.z, v.x, v.y, v.z
