@@ -84,6 +84,12 @@ pub struct Engine {
     wall_hits: Vec<WallHits>,
     /// Stability share of one facet contact per class [kg].
     wall_share: Vec<f64>,
+    /// Largest stability share of a particle pair per class pair [kg].
+    pair_share_max: Vec<f64>,
+    /// Particles whose stability sum could exceed the limit with every
+    /// candidate pair of the current neighbour list touching (set at builds);
+    /// only these need their exact sum each step.
+    at_risk: Vec<bool>,
     /// Gravitational acceleration [m/s^2]; (0, -g, 0) from the config.
     pub gravity: Vec3,
     /// Wall-clock seconds spent in each phase (for `drum bench`; not state).
@@ -121,7 +127,17 @@ impl Engine {
                 damping::stability_share(c_n, c_t, c.k_n, c.k_t, params.dt)
             })
             .collect();
+        let pair_share_max = params
+            .pairs
+            .iter()
+            .map(|c| {
+                let (c_n, c_t) = pair_damping(c, -1.0, true);
+                damping::stability_share(c_n, c_t, c.k_n, c.k_t, params.dt)
+            })
+            .collect();
         Engine {
+            pair_share_max,
+            at_risk: Vec::new(),
             gravity: Vec3::new(0.0, -params.drum.gravity, 0.0),
             damping_treatment: DampingTreatment::Stable,
             timings: PhaseTimes::default(),
@@ -180,6 +196,20 @@ impl Engine {
             active.len(),
             "an active contact fell out of the neighbour list"
         );
+        let index = &self.neighbours.index;
+        let nc = self.n_classes;
+        self.at_risk = (0..p.len())
+            .map(|i| {
+                let ci = p.class[i] as usize;
+                let mut bound = MAX_WALL_CONTACTS as f64 * self.wall_share[ci];
+                for &e in &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize] {
+                    let [a, b] = pairs[(e & !SECOND) as usize];
+                    let other = if e & SECOND != 0 { a } else { b };
+                    bound += self.pair_share_max[ci * nc + p.class[other as usize] as usize];
+                }
+                bound / p.mass[i] > damping::STABILITY_LIMIT
+            })
+            .collect();
         state.contacts.pairs = pairs;
         state.contacts.history = history;
     }
@@ -345,6 +375,7 @@ impl Engine {
         let index = &self.neighbours.index;
         let shares = &self.pair_share;
         let wall_share = &self.wall_share;
+        let at_risk = &self.at_risk;
         self.wall_hits
             .par_iter_mut()
             .with_min_len(MIN_TASK)
@@ -352,11 +383,17 @@ impl Engine {
             .enumerate()
             .for_each(|(i, (hits, s))| {
                 hits.len = mesh.contacts(to_drum * pos[i], radius[i], &mut hits.hit) as u8;
-                let mut sum = hits.len as f64 * wall_share[class[i] as usize];
-                for &e in &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize] {
-                    sum += shares[(e & !SECOND) as usize];
-                }
-                *s = sum / mass[i];
+                *s = if at_risk[i] {
+                    let mut sum = hits.len as f64 * wall_share[class[i] as usize];
+                    for &e in
+                        &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize]
+                    {
+                        sum += shares[(e & !SECOND) as usize];
+                    }
+                    sum / mass[i]
+                } else {
+                    0.0
+                };
             });
         let t2 = Instant::now();
         // Pass 3: rescale where the stability sum exceeds its limit; commit history.
