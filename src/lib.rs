@@ -5,6 +5,7 @@
 pub mod cli;
 pub mod config;
 pub mod geometry;
+pub mod granule;
 pub mod io;
 pub mod model;
 pub mod observe;

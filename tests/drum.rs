@@ -67,7 +67,7 @@ fn paper_values_pour_settle_and_flow() {
         settle.coordination
     );
     sim.spin_up();
-    sim.rotate(0.25, |_| Ok(()), |_| {})
+    sim.rotate(0.25, |_, _| Ok(()), |_| {}, |_| {})
         .expect("flows without blow-up");
 }
 

@@ -67,7 +67,7 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
                 settle.steps, args.warm_rotations
             );
             sim.spin_up();
-            sim.rotate(args.warm_rotations, |_| Ok(()), |_| {})?;
+            sim.rotate(args.warm_rotations, |_, _| Ok(()), |_| {}, |_| {})?;
             Ok(sim)
         })
         .map_err(|e| Failure::runtime(e.0))?;

@@ -2,6 +2,7 @@
 
 use super::{thread_pool, ConfigSource, Failure};
 use crate::config::{resolve, Params};
+use crate::granule::GranuleEvent;
 use crate::io::{self, run_dir, summary};
 use crate::scenario::run::{RotationRow, RunError, Simulation};
 use std::io::IsTerminal;
@@ -139,20 +140,44 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
         bar.set_position(0);
         bar.set_message("rotation 0");
         let mut rows: Vec<RotationRow> = Vec::new();
+        let mut events: Vec<GranuleEvent> = Vec::new();
+        let wetted = config.wetting.is_some();
+        let wet_at = params.wetting.as_ref().map_or(0.0, |w| w.after_rotations);
         sim.rotate(
             params.rotations,
-            |row| {
+            |sim, row| {
                 rows.push(row.clone());
                 io::write_atomic(&dir.join("summary.csv"), summary::render(&rows).as_bytes())
                     .map_err(|e| RunError(format!("cannot write summary.csv: {e}")))?;
+                if wetted {
+                    events.append(&mut sim.events);
+                    io::write_atomic(&dir.join("events.csv"), summary::render_events(&events).as_bytes())
+                        .map_err(|e| RunError(format!("cannot write events.csv: {e}")))?;
+                }
+                let granule = if sim.state.wetting.is_some() {
+                    format!(
+                        ", N_r {:.3}: N_g {} (N+ {}, N- {}), free wet {}",
+                        row.rotation_since_wetting, row.granule_size, row.accretions, row.erosions, row.free_wet
+                    )
+                } else {
+                    String::new()
+                };
                 let line = format!(
-                    "rotation {:.3}: step {} KE {:.4e} J, <v> {:.4e} m/s, z {:.3}, beta {:.2} deg, s_f {:.3}, state_blake3 {}",
+                    "rotation {:.3}: step {} KE {:.4e} J, <v> {:.4e} m/s, z {:.3}, beta {:.2} deg, s_f {:.3}{granule}, state_blake3 {}",
                     row.rotation, row.step, row.kinetic_energy, row.mean_speed, row.coordination,
                     row.surface_angle_deg, row.fill_level, row.state_blake3
                 );
                 bar.suspend(|| say(&line));
                 bar.set_message(format!("rotation {:.0}", row.rotation.floor()));
                 Ok(())
+            },
+            |w| {
+                bar.suspend(|| {
+                    say(&format!(
+                        "wetted at rotation {:.3}: seed probe radius {:.4e} m holds {} particles, {} free wet particles; initial granule (bridge-connected) {}",
+                        wet_at, w.probe_radius, w.seed, w.free_wet, w.granule_size
+                    ))
+                })
             },
             |step| bar.set_position(step - start),
         )?;

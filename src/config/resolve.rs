@@ -2,7 +2,11 @@
 //! computed once and never changed during a run.
 
 use super::error::{check_open_low, check_range, ConfigError};
-use super::schema::{Config, DampingModel};
+use super::schema::{BridgeVolume, CapillaryLaw, Config, DampingModel};
+use crate::physics::laws::{
+    capillary_lambert::Lambert, capillary_richefeu::Richefeu, capillary_willett::Willett,
+    lubrication::Lubrication, Capillary, WetPair,
+};
 use serde::Serialize;
 use std::f64::consts::PI;
 
@@ -50,6 +54,8 @@ pub struct Stability {
     pub normal_damping_ratio: f64,
     /// gamma_t dt / m_t of the smallest pair (explicit limit 2).
     pub tangential_damping_ratio: f64,
+    /// Lubrication at contact, c_max dt / m_eff, for the smallest wet pair (0 when dry).
+    pub lubrication_damping_ratio: f64,
     /// Upper bound of the per-particle stability sum s_i (see `physics::damping`);
     /// only above `STABILITY_LIMIT` can the guard scale any contact.
     pub damping_guard_bound: f64,
@@ -69,6 +75,36 @@ pub struct DrumGeometryParams {
     pub gravity: f64,
     /// True if the size came from N, s_f, L/d_c and the packing fraction.
     pub sized_from_fill: bool,
+}
+
+/// The binding liquid, resolved per class pair.
+#[derive(Debug, Clone, Serialize)]
+pub struct LiquidParams {
+    pub surface_tension: f64,
+    /// theta [rad].
+    pub contact_angle: f64,
+    pub viscosity: f64,
+    pub liquid_content: f64,
+    /// delta_n0 [m], eq. (9).
+    pub asperity: f64,
+    pub capillary: CapillaryLaw,
+    pub bridge_volume: BridgeVolume,
+    /// Bridge volume V_b per class pair [m^3].
+    pub bridge_volumes: Vec<f64>,
+    /// Rupture distance per class pair [m].
+    pub rupture_distances: Vec<f64>,
+    /// Largest lubrication coefficient 3/2 pi R^2 eta / delta_n0 per class pair [N s/m].
+    pub lubrication_max: Vec<f64>,
+    /// Laws per class pair, `wet_pairs[a * n_classes + b]`.
+    #[serde(skip)]
+    pub wet_pairs: Vec<WetPair>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct WettingParams {
+    pub after_rotations: f64,
+    pub seed_granule: usize,
+    pub free_wet: usize,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -96,6 +132,8 @@ pub struct Params {
     pub settle_max_time: f64,
     pub surface_bin: f64,
     pub rotations: f64,
+    pub liquid: Option<LiquidParams>,
+    pub wetting: Option<WettingParams>,
 }
 
 impl Params {
@@ -370,6 +408,104 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
         p.gamma_n_eff = exact_decay_coefficient(p.gamma_n, p.m_eff, dt);
         p.gamma_t_eff = exact_decay_coefficient(p.gamma_t, TANGENTIAL_MASS_FACTOR * p.m_eff, dt);
     }
+    let liquid = match &config.liquid {
+        None => None,
+        Some(l) => {
+            let gs = check_open_low("liquid.surface_tension", l.surface_tension, 0.0, 10.0)?;
+            let theta = check_range("liquid.contact_angle_deg", l.contact_angle_deg, 0.0, 89.0)?
+                .to_radians();
+            let eta = check_range("liquid.viscosity", l.viscosity, 0.0, 1e3)?;
+            let w = check_open_low("liquid.liquid_content", l.liquid_content, 0.0, 1.0)?;
+            let c_lambda = check_open_low(
+                "liquid.decay_length_prefactor",
+                l.decay_length_prefactor,
+                0.0,
+                100.0,
+            )?;
+            let asperity =
+                check_open_low("liquid.asperity_per_d_min", l.asperity_per_d_min, 0.0, 1.0)?
+                    * d_min;
+            let mut wet_pairs = Vec::with_capacity(nc * nc);
+            for a in 0..nc {
+                for b in 0..nc {
+                    let (ra, rb) = (classes[a].radius, classes[b].radius);
+                    let vol = |r: f64| 4.0 / 3.0 * PI * r * r * r;
+                    let v_g = match l.bridge_volume {
+                        BridgeVolume::Smaller => vol(ra.min(rb)),
+                        BridgeVolume::Mean => 0.5 * (vol(ra) + vol(rb)),
+                    };
+                    let v_b = w * v_g;
+                    let capillary = match l.capillary {
+                        CapillaryLaw::Richefeu => {
+                            Capillary::Richefeu(Richefeu::new(gs, theta, ra, rb, v_b, c_lambda))
+                        }
+                        CapillaryLaw::Willett => {
+                            Capillary::Willett(Willett::new(gs, theta, ra, rb, v_b))
+                        }
+                        CapillaryLaw::Lambert => {
+                            Capillary::Lambert(Lambert::new(gs, theta, ra, rb, v_b))
+                        }
+                    };
+                    wet_pairs.push(WetPair {
+                        capillary,
+                        lubrication: Lubrication::new(eta, ra, rb, asperity),
+                        volume: v_b,
+                    });
+                }
+            }
+            Some(LiquidParams {
+                surface_tension: gs,
+                contact_angle: theta,
+                viscosity: eta,
+                liquid_content: w,
+                asperity,
+                capillary: l.capillary,
+                bridge_volume: l.bridge_volume,
+                bridge_volumes: wet_pairs.iter().map(|p| p.volume).collect(),
+                rupture_distances: wet_pairs.iter().map(|p| p.capillary.rupture()).collect(),
+                lubrication_max: wet_pairs
+                    .iter()
+                    .map(|p| p.lubrication.max_damping())
+                    .collect(),
+                wet_pairs,
+            })
+        }
+    };
+    let wetting = match &config.wetting {
+        None => None,
+        Some(wc) => {
+            if liquid.is_none() {
+                return Err(ConfigError::new(
+                    "liquid",
+                    "a [liquid] table is required when [wetting] is given",
+                ));
+            }
+            let after = check_range("wetting.after_rotations", wc.after_rotations, 0.0, 1e6)?;
+            if after >= config.run.rotations {
+                return Err(ConfigError::new(
+                    "wetting.after_rotations",
+                    format!(
+                        "value {after} must be below run.rotations = {}, or nothing is ever wetted",
+                        config.run.rotations
+                    ),
+                ));
+            }
+            if wc.seed_granule < 1 || wc.seed_granule + wc.free_wet > n as u64 {
+                return Err(ConfigError::new(
+                    "wetting.seed_granule",
+                    format!(
+                        "value {} (+ wetting.free_wet = {}) is out of the allowed range: 1 <= seed_granule and seed_granule + free_wet <= particles.count = {n}",
+                        wc.seed_granule, wc.free_wet
+                    ),
+                ));
+            }
+            Some(WettingParams {
+                after_rotations: after,
+                seed_granule: wc.seed_granule as usize,
+                free_wet: wc.free_wet as usize,
+            })
+        }
+    };
     let smallest = pairs
         .iter()
         .chain(walls.iter())
@@ -380,7 +516,15 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
     let normal_spring_ratio = (k_n / smallest.m_eff).sqrt() * dt;
     let tangential_spring_ratio = (k_t / m_t).sqrt() * dt;
     let omega_dt = omega * dt;
-    let damping_guard_bound = crate::physics::damping::guard_bound(&classes, &pairs, &walls, dt);
+    let lubrication_max = |a: usize, b: usize| {
+        liquid
+            .as_ref()
+            .filter(|_| wetting.is_some())
+            .map_or(0.0, |l| l.lubrication_max[a * nc + b])
+    };
+    let damping_guard_bound =
+        crate::physics::damping::guard_bound_with(&classes, &pairs, &walls, dt, &lubrication_max);
+    let lubrication_damping_ratio = lubrication_max(0, 0) * dt / pairs[0].m_eff;
     let stability = Stability {
         collision_time_min,
         normal_spring_ratio,
@@ -388,6 +532,7 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
         omega_dt,
         normal_damping_ratio: smallest.gamma_n * dt / smallest.m_eff,
         tangential_damping_ratio: smallest.gamma_t * dt / m_t,
+        lubrication_damping_ratio,
         damping_guard_bound,
         damping_guard: damping_guard_bound > crate::physics::damping::STABILITY_LIMIT,
     };
@@ -464,5 +609,7 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
         settle_max_time: settle_max * fall_time,
         surface_bin,
         rotations,
+        liquid,
+        wetting,
     })
 }

@@ -19,6 +19,98 @@ pub struct Config {
     pub time: TimeConfig,
     #[serde(default)]
     pub run: RunConfig,
+    /// Binding liquid of the wet particles (section 2.2); needed when `wetting` is given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub liquid: Option<LiquidConfig>,
+    /// When and which particles are wetted (section 2.3); absent: a dry run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wetting: Option<WettingConfig>,
+}
+
+/// Capillary bridge law between two wet particles.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum CapillaryLaw {
+    /// Richefeu et al.'s exponential law, eqs. (4)-(7), the paper's.
+    Richefeu,
+    /// Willett et al. (2000) analytic form, as in YADE's `Willett_analytic`.
+    Willett,
+    /// Lambert et al. (2008) / Rabinovich (2005) form, as in YADE's `Lambert`.
+    Lambert,
+}
+
+/// Which particle volume V_g sets the bridge volume V_b = w V_g of an unequal pair.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum BridgeVolume {
+    /// The smaller particle's volume (default): no bridge holds more than its smaller wet unit carries.
+    Smaller,
+    /// The mean of the two volumes.
+    Mean,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LiquidConfig {
+    /// Liquid-vapour surface tension gamma_s [N/m].
+    pub surface_tension: f64,
+    /// Particle-liquid-gas contact angle theta [degree].
+    pub contact_angle_deg: f64,
+    /// Liquid viscosity eta [Pa s] (lubrication, eqs. 9-10).
+    pub viscosity: f64,
+    /// Liquid content w = V_l / V_g of a wet particle (section 2.3).
+    #[serde(default = "default_liquid_content")]
+    pub liquid_content: f64,
+    #[serde(default = "default_bridge_volume")]
+    pub bridge_volume: BridgeVolume,
+    #[serde(default = "default_capillary")]
+    pub capillary: CapillaryLaw,
+    /// Prefactor c of the decay length, eq. (7).
+    #[serde(default = "default_lambda_c")]
+    pub decay_length_prefactor: f64,
+    /// Asperity length delta_n0 / d_min of the regularised lubrication, eq. (9).
+    #[serde(default = "default_asperity")]
+    pub asperity_per_d_min: f64,
+}
+
+fn default_liquid_content() -> f64 {
+    0.09
+}
+fn default_bridge_volume() -> BridgeVolume {
+    BridgeVolume::Smaller
+}
+fn default_capillary() -> CapillaryLaw {
+    CapillaryLaw::Richefeu
+}
+fn default_lambda_c() -> f64 {
+    0.9
+}
+fn default_asperity() -> f64 {
+    5e-4
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct WettingConfig {
+    /// Rotations of dry flow before wetting (the paper: steady after about 4).
+    #[serde(default = "default_wet_after")]
+    pub after_rotations: f64,
+    /// N_g0: particles wetted inside the spherical probe at the bed centre (the seed granule).
+    #[serde(default = "default_seed_size")]
+    pub seed_granule: u64,
+    /// N_w - N_g0: further particles wetted at random over the bed.
+    #[serde(default = "default_free_wet")]
+    pub free_wet: u64,
+}
+
+fn default_wet_after() -> f64 {
+    4.0
+}
+fn default_seed_size() -> u64 {
+    100
+}
+fn default_free_wet() -> u64 {
+    200
 }
 
 fn default_seed() -> u64 {

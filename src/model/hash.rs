@@ -27,6 +27,15 @@ pub fn canonical_bytes(state: &State) -> Vec<u8> {
     buf.push(state.phase as u8);
     buf.extend_from_slice(&state.spin_start_step.to_le_bytes());
     buf.extend_from_slice(&state.rng_fill_counter.to_le_bytes());
+    match &state.wetting {
+        None => buf.push(0),
+        Some(w) => {
+            buf.push(1);
+            for v in [w.step, w.rng_counter, w.initial_size, w.n_plus, w.n_minus] {
+                buf.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+    }
     let by_id = p.by_id();
     for &k in &by_id {
         let i = k as usize;
@@ -40,6 +49,7 @@ pub fn canonical_bytes(state: &State) -> Vec<u8> {
         buf.extend_from_slice(&p.inertia[i].to_le_bytes());
         buf.push(p.class[i]);
         buf.push(p.wet[i] as u8);
+        buf.push(p.granule[i] as u8);
     }
     let active = state.active_contacts_by_id();
     buf.extend_from_slice(&(active.len() as u64).to_le_bytes());

@@ -19,6 +19,8 @@ pub struct Particles {
     pub inertia: Vec<f64>,
     /// Carries liquid (section 2.3).
     pub wet: Vec<bool>,
+    /// Member of the tracked granule (section 3).
+    pub granule: Vec<bool>,
     /// The particle's permanent id. Storage order is spatial (re-sorted at
     /// neighbour-list builds for cache locality); everything that leaves the
     /// engine (hash, files, reductions) is ordered by id.
@@ -43,6 +45,7 @@ impl Particles {
         self.mass.push(mass);
         self.inertia.push(inertia);
         self.wet.push(false);
+        self.granule.push(false);
         self.id.push(self.id.len() as u32);
     }
 
@@ -76,6 +79,7 @@ impl Particles {
         apply(&mut self.mass, perm);
         apply(&mut self.inertia, perm);
         apply(&mut self.wet, perm);
+        apply(&mut self.granule, perm);
         apply(&mut self.id, perm);
     }
 }
@@ -145,6 +149,23 @@ pub struct State {
     pub spin_start_step: u64,
     /// Draws taken from the fill stream of the RNG.
     pub rng_fill_counter: u64,
+    /// Set once the particles are wetted.
+    pub wetting: Option<WetState>,
+}
+
+/// Granule bookkeeping since wetting: N_g = initial_size + n_plus - n_minus.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct WetState {
+    /// Step at which the particles were wetted.
+    pub step: u64,
+    /// Draws taken from the wetting stream of the RNG.
+    pub rng_counter: u64,
+    /// Granule size right after wetting.
+    pub initial_size: u64,
+    /// Cumulative accretions N+.
+    pub n_plus: u64,
+    /// Cumulative erosions N-.
+    pub n_minus: u64,
 }
 
 impl State {
@@ -184,6 +205,14 @@ impl State {
             Phase::Rotating => omega,
         }
     }
+    /// Rotations since wetting, the paper's N_r (0 before wetting).
+    pub fn rotations_since_wetting(&self, steps_per_rotation: f64) -> f64 {
+        match self.wetting {
+            Some(w) => (self.step - w.step) as f64 / steps_per_rotation,
+            None => 0.0,
+        }
+    }
+
     /// Rotations since the drum started turning.
     pub fn rotations(&self, steps_per_rotation: f64) -> f64 {
         match self.phase {

@@ -26,8 +26,8 @@ pub struct NeighbourList {
     /// Positions at the last build [m].
     pub reference: Vec<Vec3>,
     pub skin: f64,
-    /// Centre-to-centre reach beyond r_i + r_j + skin for pairs that may hold a
-    /// longer-range interaction (capillary bridges), by class pair; 0 when dry.
+    /// Centre-to-centre reach beyond r_i + r_j + skin of a pair of wet
+    /// particles (the bridge rupture distance), by class pair.
     pub extra_reach: Vec<f64>,
     pub index: PairIndex,
     pub builds: u64,
@@ -109,6 +109,7 @@ impl NeighbourList {
         radius: &[f64],
         class: &[u8],
         id: &[u32],
+        wet: &[bool],
         n_classes: usize,
     ) -> Vec<[u32; 2]> {
         let n = positions.len();
@@ -137,7 +138,11 @@ impl NeighbourList {
         }
         let skin = self.skin;
         let extra = &self.extra_reach;
-        let max_extra = extra.iter().copied().fold(0.0, f64::max);
+        let max_extra = if wet.iter().any(|&w| w) {
+            extra.iter().copied().fold(0.0, f64::max)
+        } else {
+            0.0
+        };
         let this = &*self;
         let found: Vec<Vec<[u32; 2]>> = (0..n)
             .into_par_iter()
@@ -158,10 +163,12 @@ impl NeighbourList {
                             if !owns {
                                 continue;
                             }
-                            let reach = radius[i]
-                                + radius[j]
-                                + skin
-                                + extra[class[i] as usize * n_classes + class[j] as usize];
+                            let bridge_reach = if wet[i] && wet[j] {
+                                extra[class[i] as usize * n_classes + class[j] as usize]
+                            } else {
+                                0.0
+                            };
+                            let reach = radius[i] + radius[j] + skin + bridge_reach;
                             if (positions[i] - positions[j]).norm_squared() < reach * reach {
                                 out.push([i.min(j) as u32, i.max(j) as u32]);
                             }

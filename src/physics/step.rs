@@ -13,7 +13,7 @@
 
 use super::damping;
 use super::laws::spring_dashpot::{clipped_normal_force, tangential_force, SpringDashpot};
-use super::laws::NormalLaw;
+use super::laws::{NormalLaw, WetPair};
 use super::neighbours::{NeighbourList, SECOND};
 use crate::config::resolve::PairCoefficients;
 use crate::config::Params;
@@ -38,6 +38,8 @@ struct ContactResult {
     force: PairForce,
     /// Tangential spring after this step.
     spring: Vec3,
+    /// Capillary bridge after this step.
+    bridge: bool,
     /// This contact's term of the stability sums, times the particle mass [kg].
     share: f64,
 }
@@ -77,7 +79,8 @@ pub struct Engine {
     pub mesh: DrumMesh,
     pub neighbours: NeighbourList,
     pair_force: Vec<PairForce>,
-    pair_spring: Vec<Vec3>,
+    /// Pair history after this step (committed in pass 3).
+    pair_next: Vec<PairHistory>,
     pair_share: Vec<f64>,
     /// Per-particle stability sums s_i (`damping.rs`).
     stability_sum: Vec<f64>,
@@ -86,6 +89,8 @@ pub struct Engine {
     wall_share: Vec<f64>,
     /// Largest stability share of a particle pair per class pair [kg].
     pair_share_max: Vec<f64>,
+    /// The same for a pair of wet particles (with lubrication at contact).
+    pair_share_max_wet: Vec<f64>,
     /// Particles whose stability sum could exceed the limit with every
     /// candidate pair of the current neighbour list touching (set at builds);
     /// only these need their exact sum each step.
@@ -94,6 +99,8 @@ pub struct Engine {
     pub gravity: Vec3,
     /// Wall-clock seconds spent in each phase (for `drum bench`; not state).
     pub timings: PhaseTimes,
+    /// Whether the last step formed or broke a capillary bridge.
+    pub bridges_changed: bool,
     /// How dashpot coefficients enter the step; `Stable` unless a test wants
     /// to show what the plain explicit update does.
     pub damping_treatment: DampingTreatment,
@@ -118,7 +125,11 @@ impl Engine {
             params.drum.radius + params.d_max,
             0.5 * params.drum.length + params.d_max,
         );
-        let neighbours = NeighbourList::new(half, cell, params.skin, vec![0.0; nc * nc]);
+        let bridge_reach = match &params.liquid {
+            Some(l) => l.rupture_distances.clone(),
+            None => vec![0.0; nc * nc],
+        };
+        let neighbours = NeighbourList::new(half, cell, params.skin, bridge_reach);
         let wall_share = params
             .walls
             .iter()
@@ -127,26 +138,37 @@ impl Engine {
                 damping::stability_share(c_n, c_t, c.k_n, c.k_t, params.dt)
             })
             .collect();
-        let pair_share_max = params
-            .pairs
-            .iter()
-            .map(|c| {
-                let (c_n, c_t) = pair_damping(c, -1.0, true);
-                damping::stability_share(c_n, c_t, c.k_n, c.k_t, params.dt)
-            })
-            .collect();
+        let share_with = |extra: &dyn Fn(usize) -> f64| -> Vec<f64> {
+            params
+                .pairs
+                .iter()
+                .enumerate()
+                .map(|(k, c)| {
+                    let c_n =
+                        damping::exact_decay_coefficient(c.gamma_n + extra(k), c.m_eff, params.dt);
+                    damping::stability_share(c_n, c.gamma_t_eff, c.k_n, c.k_t, params.dt)
+                })
+                .collect()
+        };
+        let pair_share_max = share_with(&|_| 0.0);
+        let pair_share_max_wet = match &params.liquid {
+            Some(l) => share_with(&|k| l.lubrication_max[k]),
+            None => pair_share_max.clone(),
+        };
         Engine {
             pair_share_max,
+            pair_share_max_wet,
             at_risk: Vec::new(),
             gravity: Vec3::new(0.0, -params.drum.gravity, 0.0),
             damping_treatment: DampingTreatment::Stable,
             timings: PhaseTimes::default(),
+            bridges_changed: false,
             n_classes: nc,
             params,
             mesh,
             neighbours,
             pair_force: Vec::new(),
-            pair_spring: Vec::new(),
+            pair_next: Vec::new(),
             pair_share: Vec::new(),
             stability_sum: vec![0.0; n_particles],
             wall_hits: vec![WallHits::default(); n_particles],
@@ -167,7 +189,7 @@ impl Engine {
 
     /// Re-sorts the particles in storage by cell, rebuilds the candidate
     /// pairs and carries the active pair history over by particle ids.
-    fn rebuild_neighbours(&mut self, state: &mut State) {
+    pub fn rebuild_neighbours(&mut self, state: &mut State) {
         let active = state.active_contacts_by_id();
         let perm = self
             .neighbours
@@ -176,9 +198,14 @@ impl Engine {
         let old_walls = std::mem::take(&mut state.walls);
         state.walls = perm.iter().map(|&k| old_walls[k as usize]).collect();
         let p = &state.particles;
-        let pairs =
-            self.neighbours
-                .rebuild(&p.position, &p.radius, &p.class, &p.id, self.n_classes);
+        let pairs = self.neighbours.rebuild(
+            &p.position,
+            &p.radius,
+            &p.class,
+            &p.id,
+            &p.wet,
+            self.n_classes,
+        );
         let mut history = vec![PairHistory::default(); pairs.len()];
         let mut found = 0;
         for (k, &[i, j]) in pairs.iter().enumerate() {
@@ -204,8 +231,13 @@ impl Engine {
                 let mut bound = MAX_WALL_CONTACTS as f64 * self.wall_share[ci];
                 for &e in &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize] {
                     let [a, b] = pairs[(e & !SECOND) as usize];
-                    let other = if e & SECOND != 0 { a } else { b };
-                    bound += self.pair_share_max[ci * nc + p.class[other as usize] as usize];
+                    let other = (if e & SECOND != 0 { a } else { b }) as usize;
+                    let table = if p.wet[i] && p.wet[other] {
+                        &self.pair_share_max_wet
+                    } else {
+                        &self.pair_share_max
+                    };
+                    bound += table[ci * nc + p.class[other] as usize];
                 }
                 bound / p.mass[i] > damping::STABILITY_LIMIT
             })
@@ -325,6 +357,8 @@ impl Engine {
         let radius = &p.radius;
         let class = &p.class;
         let mass = &p.mass;
+        let wet = &p.wet;
+        let wet_pairs = self.params.liquid.as_ref().map(|l| l.wet_pairs.as_slice());
         let n = p.position.len();
 
         // The force on storage particle i of pair (i, j). Every operation is
@@ -335,7 +369,7 @@ impl Engine {
             let d = pos[i] - pos[j];
             let rsum = radius[i] + radius[j];
             let dist2 = d.norm_squared();
-            if dist2 >= rsum * rsum {
+            if dist2 >= rsum * rsum && !hist.bridge {
                 return ContactResult::default();
             }
             let dist = dist2.sqrt();
@@ -345,14 +379,18 @@ impl Engine {
                 gap: dist - rsum,
                 v_rel: vel[i] - vel[j] - (ang[i] * radius[i] + ang[j] * radius[j]).cross(&n),
             };
-            let c = &pairs_coeff[class[i] as usize * nc + class[j] as usize];
-            contact_force(c, &cp, hist.spring, dt, scale, stable)
+            let kind = class[i] as usize * nc + class[j] as usize;
+            let wet_pair = match wet_pairs {
+                Some(w) if wet[i] && wet[j] => Some(&w[kind]),
+                _ => None,
+            };
+            contact_force(&pairs_coeff[kind], wet_pair, &cp, *hist, dt, scale, stable)
         };
         let clock = Instant::now();
         // Pass 1: pair forces, unscaled.
         let np = contacts.pairs.len();
         self.pair_force.resize(np, PairForce::default());
-        self.pair_spring.resize(np, Vec3::zeros());
+        self.pair_next.resize(np, PairHistory::default());
         self.pair_share.resize(np, 0.0);
         contacts
             .pairs
@@ -360,12 +398,15 @@ impl Engine {
             .with_min_len(4 * MIN_TASK)
             .zip(contacts.history.par_iter())
             .zip(self.pair_force.par_iter_mut())
-            .zip(self.pair_spring.par_iter_mut())
+            .zip(self.pair_next.par_iter_mut())
             .zip(self.pair_share.par_iter_mut())
             .for_each(|((((&[i, j], hist), force), spring), share)| {
                 let r = pair_at(i as usize, j as usize, hist, 1.0);
                 *force = r.force;
-                *spring = r.spring;
+                *spring = PairHistory {
+                    spring: r.spring,
+                    bridge: r.bridge,
+                };
                 *share = r.share;
             });
         let t1 = Instant::now();
@@ -396,6 +437,13 @@ impl Engine {
                 };
             });
         let t2 = Instant::now();
+        self.bridges_changed = wet_pairs.is_some()
+            && self
+                .pair_next
+                .par_iter()
+                .with_min_len(4 * MIN_TASK)
+                .zip(contacts.history.par_iter())
+                .any(|(next, before)| next.bridge != before.bridge);
         // Pass 3: rescale where the stability sum exceeds its limit; commit history.
         let sums = &self.stability_sum;
         contacts
@@ -404,7 +452,7 @@ impl Engine {
             .with_min_len(4 * MIN_TASK)
             .zip(contacts.history.par_iter_mut())
             .zip(self.pair_force.par_iter_mut())
-            .zip(self.pair_spring.par_iter())
+            .zip(self.pair_next.par_iter())
             .for_each(|(((&[i, j], hist), force), spring)| {
                 let (i, j) = (i as usize, j as usize);
                 if stable {
@@ -412,11 +460,14 @@ impl Engine {
                     if scale < 1.0 {
                         let r = pair_at(i, j, hist, scale);
                         *force = r.force;
-                        hist.spring = r.spring;
+                        *hist = PairHistory {
+                            spring: r.spring,
+                            bridge: r.bridge,
+                        };
                         return;
                     }
                 }
-                hist.spring = *spring;
+                *hist = *spring;
             });
         let t3 = Instant::now();
         // Pass 4: gather, facet forces, second half kick.
@@ -474,14 +525,11 @@ impl Engine {
                                 gap: -h.overlap,
                                 v_rel: *v - (*w * r).cross(&n) - wall_velocity,
                             };
-                            let res = contact_force(
-                                c,
-                                &cp,
-                                wall_hist.spring_of(h.facet),
-                                dt,
-                                scale,
-                                stable,
-                            );
+                            let before = PairHistory {
+                                spring: wall_hist.spring_of(h.facet),
+                                bridge: false,
+                            };
+                            let res = contact_force(c, None, &cp, before, dt, scale, stable);
                             force += res.force.force;
                             torque -= res.force.n_cross_ft * r;
                             let slot = next.len as usize;
@@ -545,36 +593,80 @@ fn pair_damping(c: &PairCoefficients, gap: f64, stable: bool) -> (f64, f64) {
     (c.gamma_n_eff, c.gamma_t_eff)
 }
 
-/// Spring-dashpot contact with Coulomb friction (eqs. 2-3) at one contact point,
-/// from the tangential spring `spring` before this step. `scale` multiplies every
-/// spring and dashpot coefficient (the stability guard of `damping.rs`).
+/// One contact point: spring-dashpot contact with Coulomb friction (eqs. 2-3)
+/// while overlapping, and for a wet pair the capillary bridge (eqs. 4-7) and
+/// lubrication (eqs. 9-10) while the bridge lives. `before` is the history
+/// before this step; `scale` multiplies every spring and dashpot
+/// coefficient (the stability guard of `damping.rs`).
 #[inline]
 fn contact_force(
     c: &PairCoefficients,
+    wet: Option<&WetPair>,
     cp: &ContactPoint,
-    spring: Vec3,
+    before: PairHistory,
     dt: f64,
     scale: f64,
     stable: bool,
 ) -> ContactResult {
+    let touching = cp.gap < 0.0;
+    // Hysteresis: a bridge forms at contact and lives until the gap exceeds d_rupt.
+    let bridge = match wet {
+        Some(w) => touching || (before.bridge && cp.gap <= w.capillary.rupture()),
+        None => false,
+    };
     let law = SpringDashpot {
         k_n: c.k_n,
         gamma_n: c.gamma_n,
     };
-    let response = law.normal(cp.gap);
-    let (c_n, c_t) = pair_damping(c, cp.gap, stable);
-    let (c_n, c_t, k_t) = (c_n * scale, c_t * scale, c.k_t * scale);
+    let elastic = law.normal(cp.gap).force;
+    let (mut c_n, c_t) = pair_damping(c, cp.gap, stable);
+    let mut c_lub = 0.0;
+    let mut f_capillary = 0.0;
+    if let (Some(w), true) = (wet, bridge) {
+        f_capillary = w.capillary.normal(cp.gap).force;
+        let lub = w.lubrication.normal(cp.gap).damping;
+        let gamma_n = if touching { c.gamma_n } else { 0.0 };
+        // Exact decay of the pair's total normal damping, split in proportion.
+        let total = if stable {
+            damping::exact_decay_coefficient(gamma_n + lub, c.m_eff, dt)
+        } else {
+            gamma_n + lub
+        };
+        c_n = total * gamma_n / (gamma_n + lub);
+        c_lub = total * lub / (gamma_n + lub);
+    }
+    let (c_n, c_t, c_lub, k_t) = (c_n * scale, c_t * scale, c_lub * scale, c.k_t * scale);
     let v_n = cp.n.dot(&cp.v_rel);
     let v_t = cp.v_rel - cp.n * v_n;
-    let f_n = clipped_normal_force(scale * response.force, c_n, v_n);
-    let mut spring = spring;
-    let f_t = tangential_force(&mut spring, &cp.n, &v_t, dt, k_t, c_t, c.friction * f_n);
+    let f_contact = if touching {
+        clipped_normal_force(scale * elastic, c_n, v_n)
+    } else {
+        0.0
+    };
+    let mut spring = before.spring;
+    let f_t = if touching {
+        tangential_force(
+            &mut spring,
+            &cp.n,
+            &v_t,
+            dt,
+            k_t,
+            c_t,
+            c.friction * f_contact,
+        )
+    } else {
+        spring = Vec3::zeros();
+        Vec3::zeros()
+    };
+    let f_n = f_contact + f_capillary - c_lub * v_n;
+    let k_n = if touching { scale * c.k_n } else { 0.0 };
     ContactResult {
         force: PairForce {
             force: cp.n * f_n + f_t,
             n_cross_ft: cp.n.cross(&f_t),
         },
         spring,
-        share: damping::stability_share(c_n, c_t, scale * c.k_n, k_t, dt),
+        bridge,
+        share: damping::stability_share(c_n + c_lub, c_t, k_n, k_t, dt),
     }
 }

@@ -33,6 +33,7 @@ pub fn build(params: Params, placed: &[Placed]) -> (Engine, State) {
         phase: Phase::Settling,
         spin_start_step: 0,
         rng_fill_counter: 0,
+        wetting: None,
     };
     let mut engine = Engine::new(params, n);
     engine.initial_forces(&mut state);

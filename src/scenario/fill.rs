@@ -99,5 +99,6 @@ pub fn place_particles(params: &Params, seed: u64) -> Result<State, FillError> {
         phase: Phase::Settling,
         spin_start_step: 0,
         rng_fill_counter: rng.counter,
+        wetting: None,
     })
 }

@@ -4,3 +4,4 @@
 pub mod custom;
 pub mod fill;
 pub mod run;
+pub mod wetting;

@@ -1,10 +1,12 @@
 //! The run loop: settle, spin up, rotate; health checks; per-rotation rows.
 
 use crate::config::Params;
+use crate::granule::{self, GranuleEvent};
 use crate::model::hash::state_blake3;
 use crate::model::{Phase, State};
 use crate::observe::{self, surface};
 use crate::physics::Engine;
+use crate::scenario::wetting::{self, WettingReport};
 
 #[derive(Debug)]
 pub struct RunError(pub String);
@@ -21,6 +23,10 @@ pub const HEALTH_CHECK_EVERY: u64 = 500;
 pub struct Simulation {
     pub engine: Engine,
     pub state: State,
+    /// Granule events not yet taken by a writer.
+    pub events: Vec<GranuleEvent>,
+    /// The run's RNG seed (wetting draws from it).
+    pub seed: u64,
 }
 
 /// One row of `summary.csv`.
@@ -36,6 +42,18 @@ pub struct RotationRow {
     pub coordination: f64,
     pub surface_angle_deg: f64,
     pub fill_level: f64,
+    /// Rotations since wetting, the paper's N_r (0 before).
+    pub rotation_since_wetting: f64,
+    /// Granule size N_g, cumulative accretions N+ and erosions N-.
+    pub granule_size: u64,
+    pub accretions: u64,
+    pub erosions: u64,
+    /// Wet particles outside the granule.
+    pub free_wet: u64,
+    /// Total particle volume of the granule [m^3].
+    pub granule_volume: f64,
+    /// Radius of gyration of the granule's particle centres [m].
+    pub granule_gyration_radius: f64,
     pub state_blake3: String,
 }
 
@@ -56,7 +74,12 @@ impl Simulation {
             .map_err(|e| RunError(format!("filling failed: {}", e.0)))?;
         let mut engine = Engine::new(params, state.particles.len());
         engine.initial_forces(&mut state);
-        Ok(Simulation { engine, state })
+        Ok(Simulation {
+            engine,
+            state,
+            events: Vec::new(),
+            seed,
+        })
     }
 
     pub fn params(&self) -> &Params {
@@ -71,11 +94,39 @@ impl Simulation {
             let chunk = (n - done).min(HEALTH_CHECK_EVERY);
             for _ in 0..chunk {
                 self.engine.step(&mut self.state);
+                if self.engine.bridges_changed && self.state.wetting.is_some() {
+                    self.track_granule();
+                }
             }
             done += chunk;
             self.check_health()?;
         }
         Ok(())
+    }
+
+    fn track_granule(&mut self) {
+        let spr = self.params().steps_per_rotation;
+        let time = self.state.step as f64 * self.params().dt;
+        let rotation = self.state.rotations(spr);
+        let since = self.state.rotations_since_wetting(spr);
+        let events = granule::update(&mut self.state, time, rotation, since);
+        self.events.extend(events);
+    }
+
+    /// Wets the seed granule and the free wet particles now (section 2.3).
+    /// The granule starts as the bridge-connected part of the seed that
+    /// `granule::update` picks; N+ and N- count from there.
+    pub fn wet(&mut self) -> WettingReport {
+        let mut report = wetting::wet(&mut self.engine, &mut self.state, self.seed);
+        let _ = granule::update(&mut self.state, 0.0, 0.0, 0.0);
+        let size = granule::size(&self.state);
+        if let Some(w) = self.state.wetting.as_mut() {
+            w.initial_size = size;
+            w.n_plus = 0;
+            w.n_minus = 0;
+            report.granule_size = w.initial_size;
+        }
+        report
     }
 
     /// Stops the run with a diagnostic on NaN, a runaway speed or an escaped particle.
@@ -169,6 +220,9 @@ impl Simulation {
 
     pub fn row(&self) -> RotationRow {
         let prm = self.params();
+        let n_g = granule::size(&self.state);
+        let w = self.state.wetting;
+        let (volume, gyration) = granule::volume_and_gyration(&self.state);
         let s = surface::free_surface(
             &self.state,
             prm.drum.radius,
@@ -184,34 +238,67 @@ impl Simulation {
             coordination: observe::coordination(&self.state),
             surface_angle_deg: s.map_or(f64::NAN, |s| s.angle_deg),
             fill_level: s.map_or(f64::NAN, |s| s.fill_level),
+            rotation_since_wetting: self.state.rotations_since_wetting(prm.steps_per_rotation),
+            granule_size: n_g,
+            accretions: w.map_or(0, |w| w.n_plus),
+            erosions: w.map_or(0, |w| w.n_minus),
+            free_wet: self.state.particles.wet.iter().filter(|&&x| x).count() as u64 - n_g,
+            granule_volume: volume,
+            granule_gyration_radius: gyration,
             state_blake3: state_blake3(&self.state),
         }
     }
 
-    /// Rotates until `until_rotation` rotations since spin-up, calling `on_row`
-    /// at every whole rotation and at the end, and `progress` every health check.
+    /// Rotates until `until_rotation` rotations since spin-up, wetting the
+    /// particles when `wetting.after_rotations` is reached (calling `on_wet`),
+    /// calling `on_row` at every whole rotation and at the end, and `progress`
+    /// every health check.
     pub fn rotate(
         &mut self,
         until_rotation: f64,
-        mut on_row: impl FnMut(&RotationRow) -> Result<(), RunError>,
+        mut on_row: impl FnMut(&mut Self, &RotationRow) -> Result<(), RunError>,
+        mut on_wet: impl FnMut(&WettingReport),
         mut progress: impl FnMut(u64),
     ) -> Result<(), RunError> {
         assert_eq!(self.state.phase, Phase::Rotating);
         let end = self.rotation_step(until_rotation);
+        let wet_step = self
+            .params()
+            .wetting
+            .as_ref()
+            .map(|w| self.rotation_step(w.after_rotations));
         let mut k = self
             .state
             .rotations(self.params().steps_per_rotation)
             .floor()
             + 1.0;
-        while self.state.step < end {
-            let target = self.rotation_step(k).min(end);
+        loop {
+            if let Some(ws) = wet_step {
+                if self.state.wetting.is_none() && self.state.step >= ws {
+                    let report = self.wet();
+                    on_wet(&report);
+                }
+            }
+            if self.state.step >= end {
+                break;
+            }
+            let boundary = self.rotation_step(k).min(end);
+            let mut target = boundary;
+            if let Some(ws) = wet_step {
+                if self.state.wetting.is_none() && ws > self.state.step {
+                    target = target.min(ws);
+                }
+            }
             while self.state.step < target {
                 let n = (target - self.state.step).min(HEALTH_CHECK_EVERY);
                 self.run_steps(n)?;
                 progress(self.state.step);
             }
-            on_row(&self.row())?;
-            k += 1.0;
+            if self.state.step == boundary {
+                let row = self.row();
+                on_row(self, &row)?;
+                k += 1.0;
+            }
         }
         Ok(())
     }

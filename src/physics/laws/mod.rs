@@ -7,6 +7,10 @@
 //! coefficients to [`crate::physics::damping`], which integrates them stably.
 //! The same laws serve particle pairs and particle-wall contacts.
 
+pub mod capillary_lambert;
+pub mod capillary_richefeu;
+pub mod capillary_willett;
+pub mod lubrication;
 pub mod spring_dashpot;
 
 /// What a normal law contributes at a given gap.
@@ -21,4 +25,43 @@ pub struct NormalResponse {
 pub trait NormalLaw {
     /// `gap` is the paper's delta_n [m]: the surface separation, negative in overlap.
     fn normal(&self, gap: f64) -> NormalResponse;
+}
+
+/// The capillary law of a wet pair, chosen in the config (`liquid.capillary`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Capillary {
+    Richefeu(capillary_richefeu::Richefeu),
+    Willett(capillary_willett::Willett),
+    Lambert(capillary_lambert::Lambert),
+}
+
+impl Capillary {
+    /// Gap beyond which the bridge breaks [m].
+    pub fn rupture(&self) -> f64 {
+        match self {
+            Capillary::Richefeu(l) => l.rupture,
+            Capillary::Willett(l) => l.rupture,
+            Capillary::Lambert(l) => l.rupture,
+        }
+    }
+}
+
+impl NormalLaw for Capillary {
+    #[inline]
+    fn normal(&self, gap: f64) -> NormalResponse {
+        match self {
+            Capillary::Richefeu(l) => l.normal(gap),
+            Capillary::Willett(l) => l.normal(gap),
+            Capillary::Lambert(l) => l.normal(gap),
+        }
+    }
+}
+
+/// Everything a wet pair of two given size classes needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WetPair {
+    pub capillary: Capillary,
+    pub lubrication: lubrication::Lubrication,
+    /// Bridge volume V_b [m^3].
+    pub volume: f64,
 }
