@@ -632,8 +632,10 @@ fn contact_force(
         } else {
             gamma_n + lub
         };
-        c_n = total * gamma_n / (gamma_n + lub);
-        c_lub = total * lub / (gamma_n + lub);
+        if gamma_n + lub > 0.0 {
+            c_n = total * gamma_n / (gamma_n + lub);
+            c_lub = total * lub / (gamma_n + lub);
+        }
     }
     let (c_n, c_t, c_lub, k_t) = (c_n * scale, c_t * scale, c_lub * scale, c.k_t * scale);
     let v_n = cp.n.dot(&cp.v_rel);

@@ -1,0 +1,231 @@
+//! Wet physics: bridge hysteresis and rupture in a two-particle pull-off, the
+//! stiff lubrication at 60 mPa s, the granule bookkeeping, determinism.
+
+use drum::config::{self, resolve, Params};
+use drum::granule;
+use drum::model::hash::state_blake3;
+use drum::model::{State, Vec3};
+use drum::physics::laws::NormalLaw;
+use drum::physics::{DampingTreatment, Engine};
+use drum::scenario::custom::{build, refresh_forces, Placed};
+use drum::scenario::run::Simulation;
+
+fn paper_params(viscosity: f64) -> Params {
+    paper_params_with(viscosity, 0.072)
+}
+
+fn paper_params_with(viscosity: f64, surface_tension: f64) -> Params {
+    let mut c = config::preset("paper").unwrap();
+    c.particles.count = 500;
+    c.liquid.as_mut().unwrap().viscosity = viscosity;
+    c.liquid.as_mut().unwrap().surface_tension = surface_tension;
+    resolve(&c).unwrap()
+}
+
+/// Two wet smallest-class particles on the x axis, `gap` apart, no gravity.
+fn wet_pair(params: Params, gap: f64, speed: f64) -> (Engine, State) {
+    let r = params.classes[0].radius;
+    let placed = [
+        Placed {
+            position: Vec3::new(-(r + 0.5 * gap), 0.0, 0.0),
+            velocity: Vec3::new(speed, 0.0, 0.0),
+            class: 0,
+        },
+        Placed {
+            position: Vec3::new(r + 0.5 * gap, 0.0, 0.0),
+            velocity: Vec3::new(-speed, 0.0, 0.0),
+            class: 0,
+        },
+    ];
+    let (mut engine, mut state) = build(params, &placed);
+    state.particles.wet.iter_mut().for_each(|w| *w = true);
+    engine.gravity = Vec3::zeros();
+    engine.invalidate_neighbours();
+    refresh_forces(&mut engine, &mut state);
+    (engine, state)
+}
+
+fn bridged(state: &State) -> bool {
+    state.contacts.history.iter().any(|h| h.bridge)
+}
+
+fn gap_of(state: &State) -> f64 {
+    let p = &state.particles;
+    (p.position[1] - p.position[0]).norm() - p.radius[0] - p.radius[1]
+}
+
+#[test]
+fn no_bridge_forms_between_wet_particles_that_do_not_touch() {
+    let params = paper_params(1e-3);
+    let rupture = params.liquid.as_ref().unwrap().rupture_distances[0];
+    // Start inside the rupture distance, at rest: no contact, so no bridge and no force.
+    let (mut engine, mut state) = wet_pair(params, 0.5 * rupture, 0.0);
+    for _ in 0..100 {
+        engine.step(&mut state);
+    }
+    assert!(!bridged(&state));
+    assert_eq!(state.particles.velocity[0], Vec3::zeros());
+}
+
+/// Pull-off: two wet particles pressed into contact are pulled apart at a
+/// constant speed (velocities imposed before every step); the bridge holds
+/// the force of eq. (4) until the gap exceeds d_rupt and then breaks for good.
+#[test]
+fn bridge_forms_at_contact_and_ruptures_at_d_rupt() {
+    let params = paper_params(0.0);
+    let liquid = params.liquid.clone().unwrap();
+    let rupture = liquid.rupture_distances[0];
+    let law = liquid.wet_pairs[0].capillary;
+    let (mut engine, mut state) = wet_pair(params, -1e-9, 0.0);
+    engine.step(&mut state);
+    assert!(bridged(&state), "touching wet particles form a bridge");
+    let pull = 1e-3;
+    let mut last_bridged_gap = f64::NEG_INFINITY;
+    let mut checked = 0;
+    for _ in 0..200_000 {
+        // Imposed motion: the half kick of the step must not change it.
+        state.particles.velocity[0] = Vec3::new(-pull, 0.0, 0.0);
+        state.particles.velocity[1] = Vec3::new(pull, 0.0, 0.0);
+        state.particles.force[0] = Vec3::zeros();
+        state.particles.force[1] = Vec3::zeros();
+        engine.step(&mut state);
+        let gap = gap_of(&state);
+        if bridged(&state) {
+            last_bridged_gap = gap;
+            if gap > 0.0 {
+                // The force on particle 1 along +x is the capillary pull, eq. (4).
+                let f = state.particles.force[1].x;
+                let expected = law.normal(gap).force;
+                assert!(
+                    (f - expected).abs() <= 1e-9 * expected.abs(),
+                    "gap {gap}: {f} vs {expected}"
+                );
+                checked += 1;
+            }
+        } else if gap > 0.0 {
+            assert_eq!(state.particles.force[1].x, 0.0);
+        }
+        if gap > 2.0 * rupture {
+            break;
+        }
+    }
+    assert!(checked > 10);
+    let step_gap = 2.0 * pull * engine.params.dt;
+    assert!(
+        last_bridged_gap <= rupture && last_bridged_gap > rupture - 2.0 * step_gap,
+        "last bridged gap {last_bridged_gap}, d_rupt {rupture}"
+    );
+    assert!(!bridged(&state));
+}
+
+/// Lubrication at 60 mPa s, d_min = 10 um, dt = 1e-7 s: c dt / m_eff ~ 150 at
+/// contact. Two wet particles meeting at 1 mm/s (surface tension made
+/// negligible, so that no capillary energy enters): the explicit update
+/// reverses the approach at ~150 times its speed, the stable one never lets
+/// the relative speed grow.
+#[test]
+fn stiff_lubrication_at_60_mpas_is_stable_where_explicit_diverges() {
+    let params = paper_params_with(60e-3, 1e-12);
+    assert!(params.stability.lubrication_damping_ratio > 100.0);
+    let run = |treatment: DampingTreatment| {
+        let (mut engine, mut state) = wet_pair(params.clone(), -1e-10, 5e-4);
+        engine.damping_treatment = treatment;
+        let mut peak: f64 = 0.0;
+        for _ in 0..3000 {
+            engine.step(&mut state);
+            let v = (state.particles.velocity[0] - state.particles.velocity[1]).norm();
+            if !v.is_finite() {
+                return f64::INFINITY;
+            }
+            peak = peak.max(v);
+        }
+        peak
+    };
+    let v0 = 1e-3;
+    let stable = run(DampingTreatment::Stable);
+    assert!(
+        stable <= v0 * (1.0 + 1e-9),
+        "stable: relative speed grew to {stable}"
+    );
+    let explicit = run(DampingTreatment::Explicit);
+    assert!(
+        explicit > 10.0 * v0,
+        "explicit lubrication stayed bounded ({explicit})"
+    );
+}
+
+fn quick_wet(
+    count: u64,
+    threads: usize,
+    rotations: f64,
+) -> (Simulation, Vec<drum::scenario::run::RotationRow>) {
+    let mut c = config::preset("quick").unwrap();
+    c.particles.count = count;
+    c.wetting.as_mut().unwrap().after_rotations = 0.2;
+    c.wetting.as_mut().unwrap().seed_granule = 40;
+    c.wetting.as_mut().unwrap().free_wet = 60;
+    let params = resolve(&c).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut sim = Simulation::new(params, c.seed).unwrap();
+        sim.settle(|_| {}).unwrap();
+        sim.spin_up();
+        let mut rows = Vec::new();
+        sim.rotate(
+            rotations,
+            |_, row| {
+                rows.push(row.clone());
+                Ok(())
+            },
+            |_| {},
+            |_| {},
+        )
+        .unwrap();
+        (sim, rows)
+    })
+}
+
+#[test]
+fn granule_balance_holds_and_events_replay_to_the_summary() {
+    let (sim, rows) = quick_wet(500, 2, 1.2);
+    let w = sim.state.wetting.expect("wetted");
+    let n_g = granule::size(&sim.state);
+    assert_eq!(n_g, w.initial_size + w.n_plus - w.n_minus);
+    assert!(w.n_plus > 0, "the granule accreted nothing");
+    // Replaying the events gives N+, N- and the sizes.
+    let mut size = w.initial_size;
+    let (mut plus, mut minus) = (0, 0);
+    for e in &sim.events {
+        match e.kind {
+            granule::EventKind::Accretion => {
+                size += 1;
+                plus += 1
+            }
+            granule::EventKind::Erosion => {
+                size -= 1;
+                minus += 1
+            }
+        }
+        assert_eq!(e.granule_size, size);
+    }
+    assert_eq!((plus, minus, size), (w.n_plus, w.n_minus, n_g));
+    for r in &rows {
+        assert_eq!(r.granule_size, w.initial_size + r.accretions - r.erosions);
+        assert!(r.granule_size + r.free_wet <= 100);
+    }
+    // Every granule member is wet.
+    let p = &sim.state.particles;
+    assert!((0..p.len()).all(|i| !p.granule[i] || p.wet[i]));
+}
+
+#[test]
+fn wet_runs_are_identical_on_one_and_two_threads() {
+    let (a, rows_a) = quick_wet(300, 1, 0.5);
+    let (b, rows_b) = quick_wet(300, 2, 0.5);
+    assert_eq!(state_blake3(&a.state), state_blake3(&b.state));
+    assert_eq!(rows_a, rows_b);
+    assert_eq!(a.events, b.events);
+}
