@@ -2,6 +2,7 @@
 //! after Vo et al., "Agglomeration of wet particles in dense granular flows",
 //! EPJE 42:127 (2019). See README.md for the architecture.
 
+pub mod analysis;
 pub mod cli;
 pub mod config;
 pub mod geometry;

@@ -1,5 +1,6 @@
 //! Command line: parse and dispatch, one module per subcommand.
 
+pub mod analyze;
 pub mod bench;
 pub mod config_cmd;
 pub mod run;
@@ -28,6 +29,8 @@ pub enum Command {
     Config(config_cmd::ConfigArgs),
     /// Time the established drum flow; ends with `particle_steps_per_s=<value>`.
     Bench(bench::BenchArgs),
+    /// Fit eqs. (16)-(18) to a run's granule series; writes fit.json and PNG plots.
+    Analyze(analyze::AnalyzeArgs),
 }
 
 /// Where a configuration comes from: a file, a preset, or the `paper` preset.
@@ -98,6 +101,7 @@ pub fn main() -> ExitCode {
         Command::Run(args) => run::run(args),
         Command::Config(args) => config_cmd::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Analyze(args) => analyze::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,332 @@
+//! Least-squares fits of the growth model, eqs. (13)-(18) of section 3:
+//!
+//!   N_g(N_r) = N_g0 + {N_w (1 - k-/k+) - N_g0} (1 - exp(-k+ N_r / N_w))    (16)
+//!   N-(N_r)  = k- N_r                                                    (17)
+//!   N+(N_r)  = {N_w (1 - k-/k+) - N_g0} (1 - exp(-k+ N_r / N_w)) + k- N_r  (18)
+//!
+//! Eq. (17) is linear (least squares through the origin); eqs. (16) and (18)
+//! are fitted for (k+, k-) by Levenberg-Marquardt. Uncertainties are one
+//! standard error from the covariance s^2 (J^T J)^-1, s^2 the residual variance.
+
+use serde::Serialize;
+
+/// The growth model's fixed numbers: N_w wet particles, N_g0 in the granule at N_r = 0.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Model {
+    pub n_wet: f64,
+    pub n_g0: f64,
+}
+
+impl Model {
+    fn amplitude(&self, k_plus: f64, k_minus: f64) -> f64 {
+        self.n_wet * (1.0 - k_minus / k_plus) - self.n_g0
+    }
+    /// Eq. (16).
+    pub fn granule_size(&self, n_r: f64, k_plus: f64, k_minus: f64) -> f64 {
+        self.n_g0 + self.amplitude(k_plus, k_minus) * (1.0 - (-k_plus * n_r / self.n_wet).exp())
+    }
+    /// Eq. (17).
+    pub fn erosions(&self, n_r: f64, k_minus: f64) -> f64 {
+        k_minus * n_r
+    }
+    /// Eq. (18).
+    pub fn accretions(&self, n_r: f64, k_plus: f64, k_minus: f64) -> f64 {
+        self.amplitude(k_plus, k_minus) * (1.0 - (-k_plus * n_r / self.n_wet).exp()) + k_minus * n_r
+    }
+}
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct FitResult {
+    pub equation: String,
+    pub k_plus: Option<f64>,
+    pub k_plus_std_error: Option<f64>,
+    pub k_minus: f64,
+    pub k_minus_std_error: f64,
+    /// Root-mean-square residual [particles].
+    pub rms_residual: f64,
+    pub residuals: Vec<f64>,
+    pub points: usize,
+    pub converged: bool,
+}
+
+impl FitResult {
+    /// Residuals are long for event series; keep them in the JSON only when few.
+    pub fn trimmed(mut self) -> Self {
+        if self.residuals.len() > 200 {
+            self.residuals.clear();
+        }
+        self
+    }
+}
+
+/// Eq. (17): k- = sum(N_r N-) / sum(N_r^2).
+pub fn fit_erosion(n_r: &[f64], n_minus: &[f64]) -> FitResult {
+    let sxx: f64 = n_r.iter().map(|x| x * x).sum();
+    let sxy: f64 = n_r.iter().zip(n_minus).map(|(x, y)| x * y).sum();
+    let k = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+    let residuals: Vec<f64> = n_r.iter().zip(n_minus).map(|(x, y)| y - k * x).collect();
+    let dof = (n_r.len() as f64 - 1.0).max(1.0);
+    let s2 = residuals.iter().map(|r| r * r).sum::<f64>() / dof;
+    FitResult {
+        equation: "17".into(),
+        k_plus: None,
+        k_plus_std_error: None,
+        k_minus: k,
+        k_minus_std_error: if sxx > 0.0 {
+            (s2 / sxx).sqrt()
+        } else {
+            f64::NAN
+        },
+        rms_residual: rms(&residuals),
+        residuals,
+        points: n_r.len(),
+        converged: true,
+    }
+}
+
+fn rms(r: &[f64]) -> f64 {
+    if r.is_empty() {
+        return 0.0;
+    }
+    (r.iter().map(|x| x * x).sum::<f64>() / r.len() as f64).sqrt()
+}
+
+/// Levenberg-Marquardt for two parameters with a central-difference Jacobian.
+fn levenberg_marquardt(
+    xs: &[f64],
+    ys: &[f64],
+    f: &dyn Fn(f64, [f64; 2]) -> f64,
+    start: [f64; 2],
+) -> ([f64; 2], [[f64; 2]; 2], Vec<f64>, bool) {
+    let residuals =
+        |p: [f64; 2]| -> Vec<f64> { xs.iter().zip(ys).map(|(&x, &y)| y - f(x, p)).collect() };
+    let cost = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
+    let jacobian = |p: [f64; 2]| -> Vec<[f64; 2]> {
+        xs.iter()
+            .map(|&x| {
+                let mut row = [0.0; 2];
+                for k in 0..2 {
+                    let h = 1e-6 * p[k].abs().max(1e-6);
+                    let (mut up, mut down) = (p, p);
+                    up[k] += h;
+                    down[k] -= h;
+                    row[k] = (f(x, up) - f(x, down)) / (2.0 * h);
+                }
+                row
+            })
+            .collect()
+    };
+    let normal = |j: &[[f64; 2]], r: &[f64]| {
+        let mut a = [[0.0; 2]; 2];
+        let mut g = [0.0; 2];
+        for (row, ri) in j.iter().zip(r) {
+            for u in 0..2 {
+                g[u] += row[u] * ri;
+                for v in 0..2 {
+                    a[u][v] += row[u] * row[v];
+                }
+            }
+        }
+        (a, g)
+    };
+    let mut p = start;
+    let mut r = residuals(p);
+    let mut c = cost(&r);
+    let mut lambda = 1e-3;
+    let mut converged = false;
+    for _ in 0..500 {
+        let j = jacobian(p);
+        let (a, g) = normal(&j, &r);
+        let m = [
+            [a[0][0] * (1.0 + lambda), a[0][1]],
+            [a[1][0], a[1][1] * (1.0 + lambda)],
+        ];
+        let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+        if det == 0.0 || !det.is_finite() {
+            break;
+        }
+        let step = [
+            (m[1][1] * g[0] - m[0][1] * g[1]) / det,
+            (m[0][0] * g[1] - m[1][0] * g[0]) / det,
+        ];
+        let trial = [p[0] + step[0], p[1] + step[1]];
+        let tr = residuals(trial);
+        let tc = cost(&tr);
+        if tc.is_finite() && tc <= c {
+            let small = (step[0].abs() <= 1e-10 * p[0].abs().max(1e-12))
+                && (step[1].abs() <= 1e-10 * p[1].abs().max(1e-12));
+            let gain = c - tc;
+            p = trial;
+            r = tr;
+            c = tc;
+            lambda = (lambda * 0.3).max(1e-12);
+            if small || gain <= 1e-15 * c.max(1e-300) {
+                converged = true;
+                break;
+            }
+        } else {
+            lambda *= 10.0;
+            if lambda > 1e12 {
+                converged = true;
+                break;
+            }
+        }
+    }
+    let j = jacobian(p);
+    let (a, _) = normal(&j, &r);
+    let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+    let dof = (xs.len() as f64 - 2.0).max(1.0);
+    let s2 = c / dof;
+    let cov = if det != 0.0 {
+        [
+            [a[1][1] / det * s2, -a[0][1] / det * s2],
+            [-a[1][0] / det * s2, a[0][0] / det * s2],
+        ]
+    } else {
+        [[f64::NAN; 2]; 2]
+    };
+    (p, cov, r, converged)
+}
+
+fn two_parameter_fit(
+    equation: &str,
+    xs: &[f64],
+    ys: &[f64],
+    f: &dyn Fn(f64, [f64; 2]) -> f64,
+    start: [f64; 2],
+) -> FitResult {
+    let (p, cov, residuals, converged) = levenberg_marquardt(xs, ys, f, start);
+    FitResult {
+        equation: equation.into(),
+        k_plus: Some(p[0]),
+        k_plus_std_error: Some(cov[0][0].sqrt()),
+        k_minus: p[1],
+        k_minus_std_error: cov[1][1].sqrt(),
+        rms_residual: rms(&residuals),
+        residuals,
+        points: xs.len(),
+        converged,
+    }
+}
+
+/// A starting point for (k+, k-): k- from eq. (17), k+ from the initial slope of N+.
+fn start(model: &Model, n_r: &[f64], n_plus: &[f64], k_minus: f64) -> [f64; 2] {
+    let slope = n_r
+        .iter()
+        .zip(n_plus)
+        .find(|(x, _)| **x > 0.0)
+        .map_or(1.0, |(x, y)| y / x);
+    // dN+/dN_r at 0 = k+ (1 - N_g0 / N_w).
+    let k_plus = (slope / (1.0 - model.n_g0 / model.n_wet).max(1e-3)).max(1e-3);
+    [k_plus, k_minus.max(0.0)]
+}
+
+/// Eq. (16) fitted to N_g.
+pub fn fit_growth(model: &Model, n_r: &[f64], n_g: &[f64], start_point: [f64; 2]) -> FitResult {
+    let m = *model;
+    two_parameter_fit(
+        "16",
+        n_r,
+        n_g,
+        &move |x, p| m.granule_size(x, p[0], p[1]),
+        start_point,
+    )
+}
+
+/// Eq. (18) fitted to N+.
+pub fn fit_accretion(
+    model: &Model,
+    n_r: &[f64],
+    n_plus: &[f64],
+    start_point: [f64; 2],
+) -> FitResult {
+    let m = *model;
+    two_parameter_fit(
+        "18",
+        n_r,
+        n_plus,
+        &move |x, p| m.accretions(x, p[0], p[1]),
+        start_point,
+    )
+}
+
+/// All three fits.
+pub fn fit_all(
+    model: &Model,
+    n_r: &[f64],
+    n_g: &[f64],
+    n_plus: &[f64],
+    n_minus: &[f64],
+) -> [FitResult; 3] {
+    let erosion = fit_erosion(n_r, n_minus);
+    let s = start(model, n_r, n_plus, erosion.k_minus);
+    let growth = fit_growth(model, n_r, n_g, s);
+    let accretion = fit_accretion(model, n_r, n_plus, s);
+    [growth, erosion, accretion]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Synthetic data from eq. (16)-(18) with known k+ and k-: the fits
+    /// recover them (exactly without noise, within 3 standard errors with
+    /// a deterministic pseudo-noise of +-1 particle).
+    #[test]
+    fn fits_recover_known_rates() {
+        let model = Model {
+            n_wet: 300.0,
+            n_g0: 100.0,
+        };
+        let (kp, km) = (120.0, 4.0);
+        let n_r: Vec<f64> = (0..=40).map(|k| k as f64 * 0.5).collect();
+        for noise in [0.0, 1.0] {
+            let wobble = |k: usize| noise * ((k * 7919 % 13) as f64 / 6.0 - 1.0);
+            let n_g: Vec<f64> = n_r
+                .iter()
+                .enumerate()
+                .map(|(k, &x)| model.granule_size(x, kp, km) + wobble(k))
+                .collect();
+            let n_minus: Vec<f64> = n_r
+                .iter()
+                .enumerate()
+                .map(|(k, &x)| model.erosions(x, km) + wobble(k + 3))
+                .collect();
+            let n_plus: Vec<f64> = n_r
+                .iter()
+                .enumerate()
+                .map(|(k, &x)| model.accretions(x, kp, km) + wobble(k + 5))
+                .collect();
+            let [g, e, a] = fit_all(&model, &n_r, &n_g, &n_plus, &n_minus);
+            for f in [&g, &a] {
+                assert!(f.converged, "{f:?}");
+                let (kp_fit, kp_err) = (f.k_plus.unwrap(), f.k_plus_std_error.unwrap());
+                if noise == 0.0 {
+                    assert!(
+                        (kp_fit / kp - 1.0).abs() < 1e-6,
+                        "eq {}: k+ {kp_fit}",
+                        f.equation
+                    );
+                    assert!(
+                        (f.k_minus / km - 1.0).abs() < 1e-5,
+                        "eq {}: k- {}",
+                        f.equation,
+                        f.k_minus
+                    );
+                } else {
+                    assert!(
+                        (kp_fit - kp).abs() < 3.0 * kp_err + 1e-9,
+                        "eq {}: k+ {kp_fit} +- {kp_err}",
+                        f.equation
+                    );
+                    assert!((f.k_minus - km).abs() < 3.0 * f.k_minus_std_error + 1e-9);
+                }
+            }
+            if noise == 0.0 {
+                assert!((e.k_minus / km - 1.0).abs() < 1e-12);
+            } else {
+                assert!((e.k_minus - km).abs() < 3.0 * e.k_minus_std_error);
+            }
+        }
+    }
+}

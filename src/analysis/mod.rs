@@ -1,0 +1,198 @@
+//! `drum analyze`: fits of eqs. (16)-(18) to a run's `summary.csv`, `fit.json`
+//! and PNG plots of N_g, N+ and N- with the fitted curves (Figs. 6 and 8).
+
+pub mod fit;
+pub mod plot;
+
+use fit::{FitResult, Model};
+use serde::Serialize;
+use std::path::Path;
+
+/// The granule series of a run: one point per rotation after wetting, plus N_r = 0.
+#[derive(Debug, Clone, Default)]
+pub struct Series {
+    pub n_r: Vec<f64>,
+    pub n_g: Vec<f64>,
+    pub n_plus: Vec<f64>,
+    pub n_minus: Vec<f64>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Analysis {
+    pub schema_version: u32,
+    pub model: Model,
+    /// First and last N_r of the fitted series.
+    pub rotations_since_wetting: Vec<f64>,
+    pub growth_eq16: FitResult,
+    pub erosion_eq17: FitResult,
+    pub accretion_eq18: FitResult,
+    /// Asymptotic granule size N_w (1 - k-/k+) from the eq. (16) fit.
+    pub asymptotic_granule_size: f64,
+    /// `events.csv` (a point after every event) or `summary.csv` (one per rotation).
+    pub data: String,
+}
+
+pub const FIT_SCHEMA_VERSION: u32 = 1;
+
+/// Reads the granule columns of `summary.csv`.
+pub fn read_summary(path: &Path) -> Result<(Model, Series), String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or_else(|| format!("{} is empty", path.display()))?
+        .split(',')
+        .collect();
+    let col = |name: &str| {
+        header.iter().position(|h| *h == name).ok_or_else(|| {
+            format!(
+                "{}: no column `{name}` (a summary of schema version 2 or later is needed)",
+                path.display()
+            )
+        })
+    };
+    let (c_nr, c_ng, c_p, c_m, c_free) = (
+        col("rotation_since_wetting")?,
+        col("granule_size")?,
+        col("accretions")?,
+        col("erosions")?,
+        col("free_wet")?,
+    );
+    let mut series = Series::default();
+    let mut model = None;
+    for (k, line) in lines.enumerate() {
+        let f: Vec<&str> = line.split(',').collect();
+        let num = |c: usize| -> Result<f64, String> {
+            f.get(c).and_then(|v| v.parse::<f64>().ok()).ok_or_else(|| {
+                format!(
+                    "{}: line {}: column {} is not a number",
+                    path.display(),
+                    k + 2,
+                    header[c]
+                )
+            })
+        };
+        let n_r = num(c_nr)?;
+        if n_r <= 0.0 {
+            continue;
+        }
+        let (n_g, n_plus, n_minus, free) = (num(c_ng)?, num(c_p)?, num(c_m)?, num(c_free)?);
+        if model.is_none() {
+            let m = Model {
+                n_wet: n_g + free,
+                n_g0: n_g - n_plus + n_minus,
+            };
+            series.n_r.push(0.0);
+            series.n_g.push(m.n_g0);
+            series.n_plus.push(0.0);
+            series.n_minus.push(0.0);
+            model = Some(m);
+        }
+        series.n_r.push(n_r);
+        series.n_g.push(n_g);
+        series.n_plus.push(n_plus);
+        series.n_minus.push(n_minus);
+    }
+    let model = model.ok_or_else(|| {
+        format!(
+            "{}: no rows after wetting; run more rotations past wetting.after_rotations",
+            path.display()
+        )
+    })?;
+    if series.n_r.len() < 3 {
+        return Err(format!(
+            "{}: {} rotation(s) after wetting; the fits need at least 2",
+            path.display(),
+            series.n_r.len() - 1
+        ));
+    }
+    Ok((model, series))
+}
+
+/// The granule series from `events.csv`: a point after every event, so the
+/// fits see the whole history rather than one point per rotation. The per-
+/// rotation points of the summary are kept where no event falls.
+pub fn read_events(path: &Path, model: &Model, summary: &Series) -> Result<Series, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut series = Series {
+        n_r: vec![0.0],
+        n_g: vec![model.n_g0],
+        n_plus: vec![0.0],
+        n_minus: vec![0.0],
+    };
+    let (mut plus, mut minus) = (0.0, 0.0);
+    for (k, line) in text.lines().skip(1).enumerate() {
+        let f: Vec<&str> = line.split(',').collect();
+        let bad = || format!("{}: line {} is not an event row", path.display(), k + 2);
+        if f.len() != 7 {
+            return Err(bad());
+        }
+        let n_r: f64 = f[3].parse().map_err(|_| bad())?;
+        match f[5] {
+            "accretion" => plus += 1.0,
+            "erosion" => minus += 1.0,
+            _ => return Err(bad()),
+        }
+        let n_g: f64 = f[6].parse().map_err(|_| bad())?;
+        series.n_r.push(n_r);
+        series.n_g.push(n_g);
+        series.n_plus.push(plus);
+        series.n_minus.push(minus);
+    }
+    // The last summary row extends the series to the end of the run.
+    if let (Some(&last), Some(&end)) = (series.n_r.last(), summary.n_r.last()) {
+        if end > last {
+            let k = summary.n_r.len() - 1;
+            series.n_r.push(end);
+            series.n_g.push(summary.n_g[k]);
+            series.n_plus.push(summary.n_plus[k]);
+            series.n_minus.push(summary.n_minus[k]);
+        }
+    }
+    Ok(series)
+}
+
+pub fn analyze(run_dir: &Path) -> Result<Analysis, String> {
+    let (model, summary) = read_summary(&run_dir.join("summary.csv"))?;
+    let events = run_dir.join("events.csv");
+    let s = if events.exists() {
+        read_events(&events, &model, &summary)?
+    } else {
+        summary
+    };
+    let [growth, erosion, accretion] =
+        fit::fit_all(&model, &s.n_r, &s.n_g, &s.n_plus, &s.n_minus).map(FitResult::trimmed);
+    let asymptote = growth
+        .k_plus
+        .map_or(f64::NAN, |kp| model.n_wet * (1.0 - growth.k_minus / kp));
+    let analysis = Analysis {
+        schema_version: FIT_SCHEMA_VERSION,
+        model,
+        rotations_since_wetting: summary_rotations(&s),
+        growth_eq16: growth,
+        erosion_eq17: erosion,
+        accretion_eq18: accretion,
+        asymptotic_granule_size: asymptote,
+        data: if events.exists() {
+            "events.csv"
+        } else {
+            "summary.csv"
+        }
+        .to_string(),
+    };
+    let json = serde_json::to_string_pretty(&analysis).map_err(|e| e.to_string())?;
+    crate::io::write_atomic(&run_dir.join("fit.json"), json.as_bytes())
+        .map_err(|e| format!("cannot write fit.json: {e}"))?;
+    plot::plots(run_dir, &analysis, &s)?;
+    Ok(analysis)
+}
+
+/// The distinct N_r values covered, first and last (the series can be long).
+fn summary_rotations(s: &Series) -> Vec<f64> {
+    match (s.n_r.first(), s.n_r.last()) {
+        (Some(&a), Some(&b)) => vec![a, b],
+        _ => Vec::new(),
+    }
+}
