@@ -60,7 +60,7 @@ mod tests {
     #[test]
     fn matches_eqs_4_to_7() {
         let (gs, theta) = (0.072, 4f64.to_radians());
-        let (ri, rj) = (5e-6, 15e-6);
+        let (ri, rj): (f64, f64) = (5e-6, 15e-6);
         let v = 0.09 * 4.0 / 3.0 * PI * ri.powi(3);
         let law = Richefeu::new(gs, theta, ri, rj, v, 0.9);
         let kappa_r = 2.0 * PI * gs * theta.cos() * (ri * rj).sqrt();
