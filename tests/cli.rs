@@ -20,7 +20,7 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 /// The quick preset with one line replaced.
-fn config_with(dir: &PathBuf, from: &str, to: &str) -> PathBuf {
+fn config_with(dir: &std::path::Path, from: &str, to: &str) -> PathBuf {
     let text = drum::config::PRESETS
         .iter()
         .find(|(n, _)| *n == "quick")

@@ -19,10 +19,11 @@ fn run_drum(preset: &str, count: u64, rotations: f64, threads: usize) -> (String
         let mut hashes = Vec::new();
         sim.rotate(
             rotations,
-            |row| {
+            |_, row| {
                 hashes.push(row.state_blake3.clone());
                 Ok(())
             },
+            |_| {},
             |_| {},
         )
         .unwrap();
@@ -86,6 +87,8 @@ fn neighbour_rebuilds_at_arbitrary_steps_do_not_change_the_state() {
     let mut other = Simulation {
         engine: sim.engine.clone(),
         state: sim.state.clone(),
+        events: Vec::new(),
+        seed: sim.seed,
     };
     for k in 0..3000u64 {
         if k % 397 == 0 {

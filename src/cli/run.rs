@@ -42,7 +42,7 @@ pub fn stability_report(p: &Params) -> String {
     format!(
         "time step dt = {:.4e} s; smallest-pair collision time t_c = {:.4e} s (t_c/dt = {:.2})\n\
          stability: sqrt(k_n/m_eff) dt = {:.3} (limit 2), sqrt(k_t/m_t) dt = {:.3} (limit 2), omega dt = {:.3e} rad\n\
-         damping: gamma_n dt/m_eff = {:.3} ({}), gamma_t dt/m_t = {:.3} ({}); stability sum bound {:.3} (limit 0.9) -> guard {}",
+         damping: gamma_n dt/m_eff = {:.3} ({}), gamma_t dt/m_t = {:.3} ({}), lubrication at contact c dt/m_eff = {:.3} ({}); stability sum bound {:.3} (limit 0.9) -> guard {}",
         p.dt,
         s.collision_time_min,
         s.collision_time_min / p.dt,
@@ -53,6 +53,8 @@ pub fn stability_report(p: &Params) -> String {
         regime(s.normal_damping_ratio),
         s.tangential_damping_ratio,
         regime(s.tangential_damping_ratio),
+        s.lubrication_damping_ratio,
+        regime(s.lubrication_damping_ratio),
         s.damping_guard_bound,
         if s.damping_guard { "can act" } else { "cannot act" },
     )
@@ -113,6 +115,14 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
     ));
     say(&describe(&params));
     say(&stability_report(&params));
+    if let Some(w) = &params.wetting {
+        if w.after_rotations >= params.rotations {
+            say(&format!(
+                "note: wetting is due at rotation {} and this run ends at rotation {}: it stays dry",
+                w.after_rotations, params.rotations
+            ));
+        }
+    }
 
     let result = pool.install(|| -> Result<(), RunError> {
         let mut sim = Simulation::new(params.clone(), config.seed)?;

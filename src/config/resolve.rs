@@ -481,15 +481,6 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
                 ));
             }
             let after = check_range("wetting.after_rotations", wc.after_rotations, 0.0, 1e6)?;
-            if after >= config.run.rotations {
-                return Err(ConfigError::new(
-                    "wetting.after_rotations",
-                    format!(
-                        "value {after} must be below run.rotations = {}, or nothing is ever wetted",
-                        config.run.rotations
-                    ),
-                ));
-            }
             if wc.seed_granule < 1 || wc.seed_granule + wc.free_wet > n as u64 {
                 return Err(ConfigError::new(
                     "wetting.seed_granule",

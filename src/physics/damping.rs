@@ -21,7 +21,7 @@
 //!    with several stiff contacts sums them. Gershgorin's theorem bounds the
 //!    eigenvalues of M^-1 C and M^-1 K by twice the row sums, which gives the
 //!    sufficient condition s_i < 1 with
-//!      s_i = 1/m_i sum_j [dt max(c_n, 3.5 c_t) + dt^2 / 2 max(k_n, 3.5 k_t)]
+//!    s_i = 1/m_i sum_j [dt max(c_n, 3.5 c_t) + dt^2 / 2 max(k_n, 3.5 k_t)]
 //!    (3.5 = m_i (1/m_i + r_i^2 / I_i), the tangential inverse mass of a sphere;
 //!    exact for an isolated equal pair). Where s_i or s_j exceeds
 //!    [`STABILITY_LIMIT`], every spring and dashpot coefficient of the contact
