@@ -2,6 +2,7 @@
 
 pub mod hash;
 pub mod rng;
+pub mod snapshot;
 pub mod state;
 
 /// 3-vector of f64 [SI units of whatever it holds].
