@@ -1,12 +1,11 @@
 //! `drum run`: fill, settle, spin up and rotate; outputs in `runs/<name>/`.
 
 use super::{thread_pool, ConfigSource, Failure};
-use crate::config::{resolve, Params};
-use crate::granule::GranuleEvent;
-use crate::io::{self, run_dir, summary};
-use crate::scenario::run::{RotationRow, RunError, Simulation};
+use crate::config::{resolve, Config, Params};
+use crate::io::{self, checkpoint, run_dir, summary};
+use crate::scenario::run::{Milestone, RunError, Simulation};
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
 pub struct RunArgs {
@@ -27,6 +26,9 @@ pub struct RunArgs {
     /// Overwrite an existing run directory.
     #[arg(long)]
     pub force: bool,
+    /// Write a checkpoint every `1rot`, `<N>rot` or `<N>steps` (counted from spin-up).
+    #[arg(long)]
+    pub checkpoint_every: Option<String>,
 }
 
 /// The start-up report: collision time and stability ratios.
@@ -124,19 +126,13 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
         }
     }
 
+    let checkpoints = match &args.checkpoint_every {
+        Some(text) => Some(CheckpointEvery::parse(text)?),
+        None => None,
+    };
     let result = pool.install(|| -> Result<(), RunError> {
         let mut sim = Simulation::new(params.clone(), config.seed)?;
-        let interactive = std::io::stderr().is_terminal();
-        let bar = if interactive {
-            indicatif::ProgressBar::new(1000)
-        } else {
-            indicatif::ProgressBar::hidden()
-        };
-        bar.set_style(
-            indicatif::ProgressStyle::with_template("{msg:>24} [{bar:40}] {percent:>3}% eta {eta}")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
+        let bar = progress_bar();
         bar.set_message("settling");
         let settle = sim.settle(|f| bar.set_position((f.min(1.0) * 1000.0) as u64))?;
         say(&format!(
@@ -144,59 +140,223 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
             settle.steps, settle.time, settle.ke_per_particle, settle.fill_level, config.drum.fill_level, settle.surface_angle_deg, settle.coordination
         ));
         sim.spin_up();
-        let start = sim.state.step;
-        let end = sim.rotation_step(params.rotations);
-        bar.set_length(end - start);
-        bar.set_position(0);
-        bar.set_message("rotation 0");
-        let mut rows: Vec<RotationRow> = Vec::new();
-        let mut events: Vec<GranuleEvent> = Vec::new();
-        let wetted = config.wetting.is_some();
-        let wet_at = params.wetting.as_ref().map_or(0.0, |w| w.after_rotations);
-        sim.rotate(
-            params.rotations,
-            |sim, row| {
-                rows.push(row.clone());
-                io::write_atomic(&dir.join("summary.csv"), summary::render(&rows).as_bytes())
-                    .map_err(|e| RunError(format!("cannot write summary.csv: {e}")))?;
-                if wetted {
-                    events.append(&mut sim.events);
-                    io::write_atomic(&dir.join("events.csv"), summary::render_events(&events).as_bytes())
-                        .map_err(|e| RunError(format!("cannot write events.csv: {e}")))?;
-                }
-                let granule = if sim.state.wetting.is_some() {
-                    format!(
-                        ", N_r {:.3}: N_g {} (N+ {}, N- {}), free wet {}",
-                        row.rotation_since_wetting, row.granule_size, row.accretions, row.erosions, row.free_wet
-                    )
-                } else {
-                    String::new()
-                };
-                let line = format!(
-                    "rotation {:.3}: step {} KE {:.4e} J, <v> {:.4e} m/s, z {:.3}, beta {:.2} deg, s_f {:.3}{granule}, state_blake3 {}",
-                    row.rotation, row.step, row.kinetic_energy, row.mean_speed, row.coordination,
-                    row.surface_angle_deg, row.fill_level, row.state_blake3
-                );
-                bar.suspend(|| say(&line));
-                bar.set_message(format!("rotation {:.0}", row.rotation.floor()));
-                Ok(())
-            },
-            |w| {
-                bar.suspend(|| {
-                    say(&format!(
-                        "wetted at rotation {:.3}: seed probe radius {:.4e} m holds {} particles, {} free wet particles; initial granule (bridge-connected) {}",
-                        wet_at, w.probe_radius, w.seed, w.free_wet, w.granule_size
-                    ))
-                })
-            },
-            |step| bar.set_position(step - start),
-        )?;
-        bar.finish_and_clear();
-        say(&format!("state_blake3={}", crate::model::hash::state_blake3(&sim.state)));
-        Ok(())
+        let session = Session {
+            dir: &dir,
+            config: &config,
+            checkpoints,
+            summary_lines: Vec::new(),
+            event_lines: Vec::new(),
+        };
+        session.rotate(&mut sim, params.rotations, &bar, &say)
     });
     result.map_err(|e| {
         run_dir::log_line(&dir, &format!("error: {e}"));
         Failure::runtime(e.0)
     })
+}
+
+/// A progress bar on a terminal, hidden otherwise (plain lines are printed).
+pub fn progress_bar() -> indicatif::ProgressBar {
+    let bar = if std::io::stderr().is_terminal() {
+        indicatif::ProgressBar::new(1000)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg:>24} [{bar:40}] {percent:>3}% eta {eta}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar
+}
+
+/// `--checkpoint-every`: `1rot`, `<N>rot` or `<N>steps`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CheckpointEvery {
+    Rotations(u64),
+    Steps(u64),
+}
+
+impl CheckpointEvery {
+    pub fn parse(text: &str) -> Result<Self, Failure> {
+        let bad = || {
+            Failure {
+            message: format!(
+                "`--checkpoint-every`: value {text:?} is not <N>rot or <N>steps with N in [1, 2^63) (e.g. 1rot, 5rot, 100000steps)"
+            ),
+            code: 2,
+        }
+        };
+        let (number, unit) = if let Some(n) = text.strip_suffix("rot") {
+            (n, true)
+        } else if let Some(n) = text.strip_suffix("steps") {
+            (n, false)
+        } else {
+            return Err(bad());
+        };
+        let n: u64 = number.parse().map_err(|_| bad())?;
+        if n == 0 || n >= 1 << 63 {
+            return Err(bad());
+        }
+        Ok(if unit {
+            CheckpointEvery::Rotations(n)
+        } else {
+            CheckpointEvery::Steps(n)
+        })
+    }
+}
+
+/// What a run writes while the drum turns, shared by `run` and `resume`.
+pub struct Session<'a> {
+    pub dir: &'a Path,
+    pub config: &'a Config,
+    pub checkpoints: Option<CheckpointEvery>,
+    /// Summary rows and event rows written so far (a resumed run starts with
+    /// those of the checkpoint, so its files equal the uninterrupted run's).
+    pub summary_lines: Vec<String>,
+    pub event_lines: Vec<String>,
+}
+
+impl Session<'_> {
+    fn write_tables(&self) -> Result<(), RunError> {
+        let mut text = format!("{}\n", summary::HEADER);
+        for l in &self.summary_lines {
+            text.push_str(l);
+            text.push('\n');
+        }
+        io::write_atomic(&self.dir.join("summary.csv"), text.as_bytes())
+            .map_err(|e| RunError(format!("cannot write summary.csv: {e}")))?;
+        if self.config.wetting.is_some() {
+            let mut text = format!("{}\n", summary::EVENTS_HEADER);
+            for l in &self.event_lines {
+                text.push_str(l);
+                text.push('\n');
+            }
+            io::write_atomic(&self.dir.join("events.csv"), text.as_bytes())
+                .map_err(|e| RunError(format!("cannot write events.csv: {e}")))?;
+        }
+        Ok(())
+    }
+
+    fn take_events(&mut self, sim: &mut Simulation) {
+        for e in sim.events.drain(..) {
+            self.event_lines.push(summary::format_event(&e));
+        }
+    }
+
+    fn checkpoint(
+        &mut self,
+        sim: &mut Simulation,
+        name: &str,
+        say: &dyn Fn(&str),
+    ) -> Result<(), RunError> {
+        self.take_events(sim);
+        let folder = self.dir.join("checkpoints");
+        std::fs::create_dir_all(&folder)
+            .map_err(|e| RunError(format!("cannot create {}: {e}", folder.display())))?;
+        let path = folder.join(name);
+        let ckpt = checkpoint::Checkpoint::new(
+            &sim.state,
+            sim.params(),
+            self.config,
+            &self.summary_lines,
+            &self.event_lines,
+        )
+        .map_err(RunError)?;
+        checkpoint::write(&path, &ckpt).map_err(RunError)?;
+        self.write_tables()?;
+        say(&format!(
+            "checkpoint {} (step {}, state_blake3 {})",
+            path.display(),
+            ckpt.step,
+            ckpt.state_blake3
+        ));
+        Ok(())
+    }
+
+    /// Rotates `sim` until `until_rotation`, writing rows, events and checkpoints.
+    pub fn rotate(
+        mut self,
+        sim: &mut Simulation,
+        until_rotation: f64,
+        bar: &indicatif::ProgressBar,
+        say: &dyn Fn(&str),
+    ) -> Result<(), RunError> {
+        let params = sim.params().clone();
+        let start = sim.state.step;
+        let end = sim.rotation_step(until_rotation);
+        bar.set_length(end.saturating_sub(start).max(1));
+        bar.set_position(0);
+        bar.set_message(format!(
+            "rotation {:.0}",
+            sim.state.rotations(params.steps_per_rotation).floor()
+        ));
+        let wet_at = params.wetting.as_ref().map_or(0.0, |w| w.after_rotations);
+        let step_checkpoints = match self.checkpoints {
+            Some(CheckpointEvery::Steps(n)) => Some(n),
+            _ => None,
+        };
+        let rotation_checkpoints = match self.checkpoints {
+            Some(CheckpointEvery::Rotations(n)) => Some(n),
+            _ => None,
+        };
+        let result = sim.rotate_with(
+            until_rotation,
+            step_checkpoints,
+            &mut |sim, milestone| match milestone {
+                Milestone::Row(row) => {
+                    self.summary_lines.push(summary::format_row(row));
+                    self.take_events(sim);
+                    self.write_tables()?;
+                    let granule = if sim.state.wetting.is_some() {
+                        format!(
+                            ", N_r {:.3}: N_g {} (N+ {}, N- {}), free wet {}",
+                            row.rotation_since_wetting, row.granule_size, row.accretions, row.erosions, row.free_wet
+                        )
+                    } else {
+                        String::new()
+                    };
+                    let line = format!(
+                        "rotation {:.3}: step {} KE {:.4e} J, <v> {:.4e} m/s, z {:.3}, beta {:.2} deg, s_f {:.3}{granule}, state_blake3 {}",
+                        row.rotation, row.step, row.kinetic_energy, row.mean_speed, row.coordination,
+                        row.surface_angle_deg, row.fill_level, row.state_blake3
+                    );
+                    bar.suspend(|| say(&line));
+                    bar.set_message(format!("rotation {:.0}", row.rotation.floor()));
+                    let whole = row.rotation.round();
+                    if let Some(n) = rotation_checkpoints {
+                        if sim.rotation_step(whole) == row.step && whole as u64 % n == 0 {
+                            let name = format!("rot_{:04}.h5", whole as u64);
+                            bar.suspend(|| self.checkpoint(sim, &name, say))?;
+                        }
+                    }
+                    Ok(())
+                }
+                Milestone::StepCheckpoint => {
+                    let since = sim.state.step - sim.state.spin_start_step;
+                    bar.suspend(|| self.checkpoint(sim, &format!("step_{since:012}.h5"), say))
+                }
+                Milestone::Wetted(w) => {
+                    bar.suspend(|| {
+                        say(&format!(
+                            "wetted at rotation {:.3}: seed probe radius {:.4e} m holds {} particles, {} free wet particles; initial granule (bridge-connected) {}",
+                            wet_at, w.probe_radius, w.seed, w.free_wet, w.granule_size
+                        ))
+                    });
+                    Ok(())
+                }
+            },
+            &mut |step| bar.set_position(step - start),
+        );
+        let failure = result.err();
+        bar.finish_and_clear();
+        if let Some(e) = failure {
+            return Err(e);
+        }
+        say(&format!(
+            "state_blake3={}",
+            crate::model::hash::state_blake3(&sim.state)
+        ));
+        Ok(())
+    }
 }

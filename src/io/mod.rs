@@ -1,6 +1,7 @@
 //! Writers. Physics never touches a file; writers never change the state.
 //! Every file is written to a temporary name in the same directory and renamed.
 
+pub mod checkpoint;
 pub mod run_dir;
 pub mod summary;
 

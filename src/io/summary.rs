@@ -30,33 +30,19 @@ pub fn format_row(r: &RotationRow) -> String {
     )
 }
 
-/// The whole file for `rows`: the header line, then one line per row.
-pub fn render(rows: &[RotationRow]) -> String {
-    let mut s = format!("{HEADER}\n");
-    for r in rows {
-        s.push_str(&format_row(r));
-        s.push('\n');
-    }
-    s
-}
-
 pub const EVENTS_HEADER: &str =
     "step,time_s,rotation,rotation_since_wetting,particle,kind,granule_size";
 
-/// The whole events file.
-pub fn render_events(events: &[GranuleEvent]) -> String {
-    let mut s = format!("{EVENTS_HEADER}\n");
-    for e in events {
-        s.push_str(&format!(
-            "{},{:.9e},{:.6},{:.6},{},{},{}\n",
-            e.step,
-            e.time,
-            e.rotation,
-            e.rotation_since_wetting,
-            e.particle,
-            e.kind.name(),
-            e.granule_size
-        ));
-    }
-    s
+/// One line of `events.csv`.
+pub fn format_event(e: &GranuleEvent) -> String {
+    format!(
+        "{},{:.9e},{:.6},{:.6},{},{},{}",
+        e.step,
+        e.time,
+        e.rotation,
+        e.rotation_since_wetting,
+        e.particle,
+        e.kind.name(),
+        e.granule_size
+    )
 }

@@ -260,6 +260,30 @@ impl Simulation {
         mut on_wet: impl FnMut(&WettingReport),
         mut progress: impl FnMut(u64),
     ) -> Result<(), RunError> {
+        self.rotate_with(
+            until_rotation,
+            None,
+            &mut |sim, milestone| match milestone {
+                Milestone::Row(row) => on_row(sim, row),
+                Milestone::Wetted(w) => {
+                    on_wet(w);
+                    Ok(())
+                }
+                Milestone::StepCheckpoint => Ok(()),
+            },
+            &mut progress,
+        )
+    }
+
+    /// [`Self::rotate`] with one callback for every milestone, and a
+    /// `Milestone::StepCheckpoint` every `checkpoint_steps` steps since spin-up.
+    pub fn rotate_with(
+        &mut self,
+        until_rotation: f64,
+        checkpoint_steps: Option<u64>,
+        on: &mut dyn FnMut(&mut Self, Milestone) -> Result<(), RunError>,
+        progress: &mut dyn FnMut(u64),
+    ) -> Result<(), RunError> {
         assert_eq!(self.state.phase, Phase::Rotating);
         let end = self.rotation_step(until_rotation);
         let wet_step = self
@@ -267,6 +291,8 @@ impl Simulation {
             .wetting
             .as_ref()
             .map(|w| self.rotation_step(w.after_rotations));
+        let next_checkpoint =
+            |step: u64, spin: u64| checkpoint_steps.map(|n| spin + ((step - spin) / n + 1) * n);
         let mut k = self
             .state
             .rotations(self.params().steps_per_rotation)
@@ -276,7 +302,7 @@ impl Simulation {
             if let Some(ws) = wet_step {
                 if self.state.wetting.is_none() && self.state.step >= ws {
                     let report = self.wet();
-                    on_wet(&report);
+                    on(self, Milestone::Wetted(&report))?;
                 }
             }
             if self.state.step >= end {
@@ -289,6 +315,10 @@ impl Simulation {
                     target = target.min(ws);
                 }
             }
+            let checkpoint_at = next_checkpoint(self.state.step, self.state.spin_start_step);
+            if let Some(c) = checkpoint_at {
+                target = target.min(c);
+            }
             while self.state.step < target {
                 let n = (target - self.state.step).min(HEALTH_CHECK_EVERY);
                 self.run_steps(n)?;
@@ -296,10 +326,23 @@ impl Simulation {
             }
             if self.state.step == boundary {
                 let row = self.row();
-                on_row(self, &row)?;
+                on(self, Milestone::Row(&row))?;
                 k += 1.0;
+            }
+            if Some(self.state.step) == checkpoint_at {
+                on(self, Milestone::StepCheckpoint)?;
             }
         }
         Ok(())
     }
+}
+
+/// What `Simulation::rotate_with` reports.
+pub enum Milestone<'a> {
+    /// A whole rotation (or the end of the run) with its summary row.
+    Row(&'a RotationRow),
+    /// The particles were just wetted.
+    Wetted(&'a WettingReport),
+    /// `checkpoint_steps` more steps since the last one.
+    StepCheckpoint,
 }
