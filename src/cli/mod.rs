@@ -3,6 +3,8 @@
 pub mod analyze;
 pub mod bench;
 pub mod config_cmd;
+pub mod inspect;
+pub mod resume;
 pub mod run;
 
 use crate::config::{self, Config, ConfigError};
@@ -31,6 +33,10 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// Fit eqs. (16)-(18) to a run's granule series; writes fit.json and PNG plots.
     Analyze(analyze::AnalyzeArgs),
+    /// Continue a run from a checkpoint, bit for bit.
+    Resume(resume::ResumeArgs),
+    /// Describe an HDF5 file written by drum; --verify rechecks a checkpoint's hash.
+    Inspect(inspect::InspectArgs),
 }
 
 /// Where a configuration comes from: a file, a preset, or the `paper` preset.
@@ -102,6 +108,8 @@ pub fn main() -> ExitCode {
         Command::Config(args) => config_cmd::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Analyze(args) => analyze::run(args),
+        Command::Resume(args) => resume::run(args),
+        Command::Inspect(args) => inspect::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -293,11 +293,16 @@ impl Simulation {
             .map(|w| self.rotation_step(w.after_rotations));
         let next_checkpoint =
             |step: u64, spin: u64| checkpoint_steps.map(|n| spin + ((step - spin) / n + 1) * n);
+        // The next whole rotation whose boundary step lies ahead (boundaries
+        // are rounded steps, so the rotation count at one can be just below k).
         let mut k = self
             .state
             .rotations(self.params().steps_per_rotation)
             .floor()
             + 1.0;
+        while self.rotation_step(k) <= self.state.step {
+            k += 1.0;
+        }
         loop {
             if let Some(ws) = wet_step {
                 if self.state.wetting.is_none() && self.state.step >= ws {

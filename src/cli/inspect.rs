@@ -1,0 +1,66 @@
+//! `drum inspect FILE.h5 [--verify]`: what a file is; with `--verify`, the
+//! checkpoint's hash recomputed from its stored state.
+
+use super::Failure;
+use crate::io::checkpoint;
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct InspectArgs {
+    pub file: PathBuf,
+    /// Recompute state_blake3 from the stored state and fail on a mismatch.
+    #[arg(long)]
+    pub verify: bool,
+}
+
+pub fn run(args: InspectArgs) -> Result<(), Failure> {
+    let ckpt = checkpoint::read(&args.file).map_err(Failure::runtime)?;
+    let s = &ckpt.snapshot;
+    println!("file: {}", args.file.display());
+    println!(
+        "kind: {} (schema version {})",
+        checkpoint::KIND,
+        checkpoint::CHECKPOINT_SCHEMA_VERSION
+    );
+    println!("written by: {}", ckpt.program_version);
+    println!(
+        "step: {}  time: {:.9e} s  rotation: {:.6}",
+        ckpt.step, ckpt.time, ckpt.rotation
+    );
+    println!(
+        "particles: {}  active contacts: {}  facet contacts: {}",
+        s.position.len(),
+        s.contact_ids.len(),
+        s.wall_particle.len()
+    );
+    match s.wetting {
+        Some(w) => println!(
+            "wetted at step {}: granule {} (initial {}, N+ {}, N- {}), bridges {}",
+            w.step,
+            w.initial_size + w.n_plus - w.n_minus,
+            w.initial_size,
+            w.n_plus,
+            w.n_minus,
+            s.contact_bridge.iter().filter(|&&b| b != 0).count()
+        ),
+        None => println!("dry (not wetted)"),
+    }
+    match crate::config::parse(&ckpt.config_toml, "config_toml") {
+        Ok(c) => println!(
+            "config: name {:?}, N = {}, d_min_um = {:?}, d_mean_um = {:?}, alpha = {}, Fr = {}, seed {}",
+            c.name, c.particles.count, c.particles.d_min_um, c.particles.d_mean_um, c.particles.size_ratio, c.drum.froude, c.seed
+        ),
+        Err(e) => println!("config: unreadable ({e})"),
+    }
+    println!(
+        "summary rows: {}  events: {}",
+        ckpt.summary_lines.len(),
+        ckpt.event_lines.len()
+    );
+    println!("state_blake3: {}", ckpt.state_blake3);
+    if args.verify {
+        checkpoint::verified_state(&ckpt).map_err(Failure::runtime)?;
+        println!("verified: the stored state hashes to state_blake3");
+    }
+    Ok(())
+}
