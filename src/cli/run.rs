@@ -234,6 +234,13 @@ impl Session<'_> {
             }
             io::write_atomic(&self.dir.join("events.csv"), text.as_bytes())
                 .map_err(|e| RunError(format!("cannot write events.csv: {e}")))?;
+            io::events_mcap::write(
+                &self.dir.join("events.mcap"),
+                summary::HEADER,
+                &self.summary_lines,
+                &self.event_lines,
+            )
+            .map_err(RunError)?;
         }
         Ok(())
     }
@@ -325,7 +332,7 @@ impl Session<'_> {
                     bar.set_message(format!("rotation {:.0}", row.rotation.floor()));
                     let whole = row.rotation.round();
                     if let Some(n) = rotation_checkpoints {
-                        if sim.rotation_step(whole) == row.step && whole as u64 % n == 0 {
+                        if sim.rotation_step(whole) == row.step && (whole as u64).is_multiple_of(n) {
                             let name = format!("rot_{:04}.h5", whole as u64);
                             bar.suspend(|| self.checkpoint(sim, &name, say))?;
                         }

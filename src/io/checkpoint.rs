@@ -61,7 +61,7 @@ fn flat3(v: &[[f64; 3]]) -> Vec<f64> {
 }
 
 fn unflat3(v: Vec<f64>, name: &str) -> Result<Vec<[f64; 3]>, String> {
-    if v.len() % 3 != 0 {
+    if !v.len().is_multiple_of(3) {
         return Err(format!("{name} does not have 3 columns"));
     }
     Ok(v.chunks(3).map(|c| [c[0], c[1], c[2]]).collect())
@@ -257,7 +257,7 @@ pub fn read(path: &Path) -> Result<Checkpoint, String> {
         None
     };
     let ids: Vec<u32> = get_data(&file, "contacts/ids")?;
-    if ids.len() % 2 != 0 {
+    if !ids.len().is_multiple_of(2) {
         return Err("contacts/ids does not have 2 columns".into());
     }
     let snapshot = Snapshot {

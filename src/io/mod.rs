@@ -2,6 +2,7 @@
 //! Every file is written to a temporary name in the same directory and renamed.
 
 pub mod checkpoint;
+pub mod events_mcap;
 pub mod run_dir;
 pub mod summary;
 

@@ -1,0 +1,87 @@
+"""Reads drum's outputs the way users will: pandas for the CSVs, PyPI's mcap
+for events.mcap, h5py for checkpoints."""
+import json
+import subprocess
+import tempfile
+import tomllib
+from pathlib import Path
+
+import h5py
+import pandas as pd
+import pytest
+from mcap.reader import make_reader
+
+ROOT = Path(__file__).resolve().parents[2]
+DRUM = ROOT / "target" / "release" / "drum"
+
+
+@pytest.fixture(scope="module")
+def run_dir():
+    tmp = Path(tempfile.mkdtemp(prefix="drum-py-"))
+    with open(ROOT / "runs" / "quick.toml", "rb") as f:
+        config = tomllib.load(f)
+    text = (ROOT / "runs" / "quick.toml").read_text()
+    text = text.replace("count = 1000", "count = 400").replace("rotations = 3.0", "rotations = 2.0")
+    text = text.replace("after_rotations = 1.0", "after_rotations = 0.5")
+    text = text.replace("seed_granule = 100", "seed_granule = 30").replace("free_wet = 200", "free_wet = 60")
+    assert config["particles"]["count"] == 1000
+    cfg = tmp / "small.toml"
+    cfg.write_text(text)
+    out = tmp / "run"
+    subprocess.run([str(DRUM), "run", str(cfg), "--out", str(out), "--checkpoint-every", "1rot"],
+                   check=True, capture_output=True)
+    return out
+
+
+def test_events_mcap_balances_with_summary(run_dir):
+    summary = pd.read_csv(run_dir / "summary.csv")
+    wet = summary[summary.rotation_since_wetting > 0]
+    assert len(wet) >= 1
+    n_g0 = int(wet.granule_size.iloc[0] - wet.accretions.iloc[0] + wet.erosions.iloc[0])
+    events, rotations = [], []
+    with open(run_dir / "events.mcap", "rb") as f:
+        reader = make_reader(f)
+        header = reader.get_header()
+        assert header.library == "drum-events/1"
+        stats = reader.get_summary().statistics
+        assert stats.message_count > 0
+        for schema, channel, message in reader.iter_messages():
+            assert schema.encoding == "jsonschema" and channel.message_encoding == "json"
+            body = json.loads(message.data)
+            # log_time is the simulated time in ns (to the nearest ns).
+            assert abs(message.log_time - body["time_s"] * 1e9) <= 1
+            (events if channel.topic == "/granule/events" else rotations).append((message.log_time, body))
+    assert len(events) > 0
+    for _, row in wet.iterrows():
+        t = round(row.time_s * 1e9) + 1
+        acc = sum(1 for lt, e in events if lt <= t and e["kind"] == "accretion")
+        ero = sum(1 for lt, e in events if lt <= t and e["kind"] == "erosion")
+        assert acc == row.accretions and ero == row.erosions
+        assert acc - ero == row.granule_size - n_g0
+    assert len(rotations) == len(summary)
+
+
+def test_events_csv_matches_mcap(run_dir):
+    csv = pd.read_csv(run_dir / "events.csv")
+    with open(run_dir / "events.mcap", "rb") as f:
+        n = sum(1 for _, ch, _ in make_reader(f).iter_messages() if ch.topic == "/granule/events")
+    assert n == len(csv)
+    assert set(csv.kind) <= {"accretion", "erosion"}
+
+
+def test_checkpoint_reads_with_h5py(run_dir):
+    path = run_dir / "checkpoints" / "rot_0001.h5"
+    with h5py.File(path, "r") as f:
+        assert f.attrs["kind"] == "drum-checkpoint"
+        assert isinstance(f.attrs["state_blake3"], str) and len(f.attrs["state_blake3"]) == 64
+        n = int(f.attrs["n_particles"])
+        pos = f["particles/position"][()]
+        assert pos.shape == (n, 3)
+        frame = pd.DataFrame(pos, columns=["x", "y", "z"])
+        assert frame.notna().all().all()
+        config = tomllib.loads(f.attrs["config_toml"])
+        assert config["particles"]["count"] == n
+        ids = f["contacts/ids"][()]
+        assert (ids[:, 0] < ids[:, 1]).all()
+    summary = pd.read_csv(run_dir / "summary.csv")
+    assert summary.state_blake3.iloc[0] == h5py.File(path, "r").attrs["state_blake3"]
