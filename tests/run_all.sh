@@ -22,5 +22,5 @@ cargo test --release --locked
 if [ ! -x .venv/bin/python ]; then
   python3 -m venv .venv
 fi
-.venv/bin/pip install -q --disable-pip-version-check pytest pandas h5py mcap
+.venv/bin/pip install -q --disable-pip-version-check pytest pandas h5py mcap MDAnalysis
 .venv/bin/python -m pytest -q tests/python

@@ -2,6 +2,7 @@
 
 use super::{thread_pool, ConfigSource, Failure};
 use crate::config::{resolve, Config, Params};
+use crate::io::trajectory::TrajectoryWriter;
 use crate::io::{self, checkpoint, run_dir, summary};
 use crate::scenario::run::{Milestone, RunError, Simulation};
 use std::io::IsTerminal;
@@ -307,11 +308,31 @@ impl Session<'_> {
             Some(CheckpointEvery::Rotations(n)) => Some(n),
             _ => None,
         };
+        let frames = params.frames_per_rotation;
+        let mut trajectory = if frames > 0 {
+            Some(
+                TrajectoryWriter::create(self.dir, &sim.state, frames as usize)
+                    .map_err(RunError)?,
+            )
+        } else {
+            None
+        };
         let result = sim.rotate_with(
             until_rotation,
             step_checkpoints,
+            frames,
             &mut |sim, milestone| match milestone {
+                Milestone::Frame => {
+                    let time = sim.state.step as f64 * sim.params().dt;
+                    match trajectory.as_mut() {
+                        Some(t) => t.append(&sim.state, time).map_err(RunError),
+                        None => Ok(()),
+                    }
+                }
                 Milestone::Row(row) => {
+                    if let Some(t) = trajectory.as_ref() {
+                        t.flush().map_err(RunError)?;
+                    }
                     self.summary_lines.push(summary::format_row(row));
                     self.take_events(sim);
                     self.write_tables()?;
@@ -356,6 +377,11 @@ impl Session<'_> {
             &mut |step| bar.set_position(step - start),
         );
         let failure = result.err();
+        if failure.is_none() {
+            if let Some(t) = trajectory {
+                t.finish().map_err(RunError)?;
+            }
+        }
         bar.finish_and_clear();
         if let Some(e) = failure {
             return Err(e);

@@ -132,6 +132,8 @@ pub struct Params {
     pub settle_max_time: f64,
     pub surface_bin: f64,
     pub rotations: f64,
+    /// Trajectory frames per rotation (0: none).
+    pub frames_per_rotation: u64,
     pub liquid: Option<LiquidParams>,
     pub wetting: Option<WettingParams>,
 }
@@ -570,6 +572,13 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
         100.0,
     )? * d_min;
     let fall_time = (2.0 * diameter / gravity).sqrt();
+    let frames_per_rotation = r.frames_per_rotation;
+    if frames_per_rotation as f64 > period / dt {
+        return Err(ConfigError::new(
+            "run.frames_per_rotation",
+            format!("value {frames_per_rotation} is out of the allowed range [0, {:.0}] (steps per rotation)", period / dt),
+        ));
+    }
     let mean_mass = total_mass / n as f64;
 
     Ok(Params {
@@ -600,6 +609,7 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
         settle_max_time: settle_max * fall_time,
         surface_bin,
         rotations,
+        frames_per_rotation,
         liquid,
         wetting,
     })

@@ -261,6 +261,13 @@ pub struct RunConfig {
     /// Trajectory-free observables: bin width of the free-surface fit, in units of d_min.
     #[serde(default = "default_surface_bin")]
     pub surface_bin_per_d_min: f64,
+    /// Trajectory frames per drum rotation (0: no trajectory).
+    #[serde(default = "default_frames")]
+    pub frames_per_rotation: u64,
+}
+
+fn default_frames() -> u64 {
+    10
 }
 
 impl Default for RunConfig {
@@ -272,6 +279,7 @@ impl Default for RunConfig {
             settle_max_falls: default_settle_max(),
             skin_per_d_min: default_skin(),
             surface_bin_per_d_min: default_surface_bin(),
+            frames_per_rotation: default_frames(),
         }
     }
 }

@@ -5,6 +5,7 @@ pub mod checkpoint;
 pub mod events_mcap;
 pub mod run_dir;
 pub mod summary;
+pub mod trajectory;
 
 use std::path::Path;
 

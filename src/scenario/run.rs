@@ -213,6 +213,23 @@ impl Simulation {
         self.state.spin_start_step = self.state.step;
     }
 
+    /// The first frame step after the current step: spin-up + round(j T / (f dt)).
+    fn next_frame_step(&self, frames_per_rotation: u64) -> Option<u64> {
+        if frames_per_rotation == 0 {
+            return None;
+        }
+        let per = self.params().steps_per_rotation / frames_per_rotation as f64;
+        let spin = self.state.spin_start_step;
+        let mut j = ((self.state.step - spin) as f64 / per).floor() as u64;
+        loop {
+            let at = spin + (j as f64 * per).round() as u64;
+            if at > self.state.step {
+                return Some(at);
+            }
+            j += 1;
+        }
+    }
+
     /// Step at which `rotations` rotations since spin-up are complete.
     pub fn rotation_step(&self, rotations: f64) -> u64 {
         self.state.spin_start_step + (rotations * self.params().steps_per_rotation).round() as u64
@@ -263,24 +280,27 @@ impl Simulation {
         self.rotate_with(
             until_rotation,
             None,
+            0,
             &mut |sim, milestone| match milestone {
                 Milestone::Row(row) => on_row(sim, row),
                 Milestone::Wetted(w) => {
                     on_wet(w);
                     Ok(())
                 }
-                Milestone::StepCheckpoint => Ok(()),
+                Milestone::StepCheckpoint | Milestone::Frame => Ok(()),
             },
             &mut progress,
         )
     }
 
-    /// [`Self::rotate`] with one callback for every milestone, and a
-    /// `Milestone::StepCheckpoint` every `checkpoint_steps` steps since spin-up.
+    /// [`Self::rotate`] with one callback for every milestone, a
+    /// `Milestone::StepCheckpoint` every `checkpoint_steps` steps since spin-up
+    /// and `frames_per_rotation` evenly spaced `Milestone::Frame`s per rotation.
     pub fn rotate_with(
         &mut self,
         until_rotation: f64,
         checkpoint_steps: Option<u64>,
+        frames_per_rotation: u64,
         on: &mut dyn FnMut(&mut Self, Milestone) -> Result<(), RunError>,
         progress: &mut dyn FnMut(u64),
     ) -> Result<(), RunError> {
@@ -324,10 +344,17 @@ impl Simulation {
             if let Some(c) = checkpoint_at {
                 target = target.min(c);
             }
+            let frame_at = self.next_frame_step(frames_per_rotation);
+            if let Some(f) = frame_at {
+                target = target.min(f);
+            }
             while self.state.step < target {
                 let n = (target - self.state.step).min(HEALTH_CHECK_EVERY);
                 self.run_steps(n)?;
                 progress(self.state.step);
+            }
+            if Some(self.state.step) == frame_at {
+                on(self, Milestone::Frame)?;
             }
             if self.state.step == boundary {
                 let row = self.row();
@@ -350,4 +377,6 @@ pub enum Milestone<'a> {
     Wetted(&'a WettingReport),
     /// `checkpoint_steps` more steps since the last one.
     StepCheckpoint,
+    /// A trajectory frame is due (before the row and checkpoint of the same step).
+    Frame,
 }

@@ -85,3 +85,38 @@ def test_checkpoint_reads_with_h5py(run_dir):
         assert (ids[:, 0] < ids[:, 1]).all()
     summary = pd.read_csv(run_dir / "summary.csv")
     assert summary.state_blake3.iloc[0] == h5py.File(path, "r").attrs["state_blake3"]
+
+
+def test_trajectory_reads_as_h5md_with_h5py_and_pandas(run_dir):
+    with h5py.File(run_dir / "trajectory.h5", "r") as f:
+        assert list(f["h5md"].attrs["version"]) == [1, 1]
+        assert f["h5md/creator"].attrs["name"] == "drum"
+        pos = f["particles/all/position"]
+        value, step, time = pos["value"], pos["step"][()], pos["time"][()]
+        assert value.ndim == 3 and value.shape[2] == 3 and value.shape[0] == len(step) == len(time)
+        assert (step[1:] > step[:-1]).all()
+        assert value.compression == "gzip"
+        assert value.attrs["si_unit"] == "m"
+        last = pd.DataFrame(value[-1], columns=["x", "y", "z"])
+        last["wet"] = f["particles/all/wet/value"][-1]
+        last["species"] = f["particles/all/species"][()]
+        assert len(last) == f["particles/all/radius"].shape[0]
+        assert last.wet.sum() == 90  # 30 seed + 60 free wet particles
+    summary = pd.read_csv(run_dir / "summary.csv")
+    # The frame at each whole rotation is the state of that summary row.
+    assert set(summary.step) <= set(step)
+    assert (run_dir / "trajectory.xdmf").read_text().count("<Grid Name=\"frame") == len(step)
+
+
+def test_trajectory_opens_in_mdanalysis(run_dir):
+    mda = pytest.importorskip("MDAnalysis")
+    # No chemistry here: an empty topology of N particles, then the H5MD reader.
+    with h5py.File(run_dir / "trajectory.h5", "r") as f:
+        n = f["particles/all/species"].shape[0]
+    u = mda.Universe.empty(n, trajectory=True)
+    u.load_new(str(run_dir / "trajectory.h5"), format="H5MD", convert_units=False)
+    with h5py.File(run_dir / "trajectory.h5", "r") as f:
+        frames, last = f["particles/all/position/value"].shape[0], f["particles/all/position/value"][-1]
+    assert u.trajectory.n_frames == frames
+    u.trajectory[-1]
+    assert abs(u.atoms.positions - last).max() < 1e-6 * abs(last).max()
