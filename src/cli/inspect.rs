@@ -14,6 +14,16 @@ pub struct InspectArgs {
 }
 
 pub fn run(args: InspectArgs) -> Result<(), Failure> {
+    if let Some(text) = crate::io::trajectory::describe(&args.file) {
+        if args.verify {
+            return Err(Failure::runtime(format!(
+                "{} is a trajectory: --verify applies to checkpoints",
+                args.file.display()
+            )));
+        }
+        println!("{text}");
+        return Ok(());
+    }
     let ckpt = checkpoint::read(&args.file).map_err(Failure::runtime)?;
     let s = &ckpt.snapshot;
     println!("file: {}", args.file.display());

@@ -261,3 +261,36 @@ fn xdmf(n: usize, frames: usize, times: &[f64]) -> String {
     s.push_str("</Grid>\n</Domain>\n</Xdmf>\n");
     s
 }
+
+/// A description of `path` if it is a drum H5MD trajectory, else `None`.
+pub fn describe(path: &Path) -> Option<String> {
+    let file = hdf5::File::open(path).ok()?;
+    let h5md = file.group("h5md").ok()?;
+    let version: u32 = h5md
+        .attr("drum_trajectory_schema_version")
+        .ok()?
+        .read_scalar()
+        .ok()?;
+    let pos = file.dataset("particles/all/position/value").ok()?;
+    let shape = pos.shape();
+    let steps: Vec<i64> = file
+        .dataset("particles/all/position/step")
+        .ok()?
+        .read_raw()
+        .ok()?;
+    let times: Vec<f64> = file
+        .dataset("particles/all/position/time")
+        .ok()?
+        .read_raw()
+        .ok()?;
+    Some(format!(
+        "file: {}\nkind: H5MD 1.1 trajectory (drum trajectory schema version {version})\nframes: {}  particles: {}\nsteps: {} .. {}  time: {:.6e} .. {:.6e} s",
+        path.display(),
+        shape.first().copied().unwrap_or(0),
+        shape.get(1).copied().unwrap_or(0),
+        steps.first().copied().unwrap_or(0),
+        steps.last().copied().unwrap_or(0),
+        times.first().copied().unwrap_or(0.0),
+        times.last().copied().unwrap_or(0.0),
+    ))
+}
