@@ -46,6 +46,7 @@ fn same_state_blake3_on_one_and_two_threads() {
 fn different_seeds_give_different_states() {
     let mut c = config::preset("quick").unwrap();
     c.particles.count = 200;
+    c.wetting = None;
     let params = resolve(&c).unwrap();
     let a = Simulation::new(params.clone(), 1).unwrap();
     let b = Simulation::new(params, 2).unwrap();

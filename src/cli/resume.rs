@@ -6,10 +6,10 @@
 //! Its `summary.csv` and `events.csv` start with the rows the checkpoint
 //! carries, so at rotation m they equal the uninterrupted run's files.
 
-use super::run::{describe, progress_bar, stability_report, CheckpointEvery, Session};
+use super::run::{describe, progress_bar, stability_report, OutputArgs, Session};
 use super::{thread_pool, Failure};
 use crate::config::{self, resolve};
-use crate::io::{self, checkpoint, run_dir};
+use crate::io::{checkpoint, run_dir};
 use crate::model::Phase;
 use crate::physics::Engine;
 use crate::scenario::run::{RunError, Simulation};
@@ -25,17 +25,8 @@ pub struct ResumeArgs {
     /// Rotation (counted from spin-up) to run to; default: the config's run.rotations.
     #[arg(long)]
     pub until_rotation: Option<f64>,
-    /// Output directory (default <run>/resumed-from-<checkpoint name>).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    #[arg(long)]
-    pub threads: Option<usize>,
-    /// Overwrite an existing output directory.
-    #[arg(long)]
-    pub force: bool,
-    /// Keep writing checkpoints: `1rot`, `<N>rot` or `<N>steps`.
-    #[arg(long)]
-    pub checkpoint_every: Option<String>,
+    #[command(flatten)]
+    pub output: OutputArgs,
 }
 
 /// `<run>/resumed-from-<stem>` for `<run>/checkpoints/<stem>.h5`, else next to the file.
@@ -76,21 +67,10 @@ pub fn run(args: ResumeArgs) -> Result<(), Failure> {
             code: 2,
         });
     }
-    let checkpoints = match &args.checkpoint_every {
-        Some(text) => Some(CheckpointEvery::parse(text)?),
-        None => None,
-    };
-    let dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| default_out(&args.checkpoint));
-    let pool = thread_pool(args.threads)?;
-    let dir = run_dir::create(&dir, args.force).map_err(|e| Failure::runtime(e.0))?;
-    io::write_atomic(&dir.join("config.toml"), ckpt.config_toml.as_bytes())
-        .map_err(|e| Failure::runtime(format!("cannot write config.toml: {e}")))?;
-    let resolved = super::config_cmd::render_resolved(&config, &params)?;
-    io::write_atomic(&dir.join("resolved.toml"), resolved.as_bytes())
-        .map_err(|e| Failure::runtime(format!("cannot write resolved.toml: {e}")))?;
+    let pool = thread_pool(args.output.threads)?;
+    let (dir, checkpoints) =
+        args.output
+            .prepare(default_out(&args.checkpoint), &config, &params)?;
     let say = |line: &str| {
         println!("{line}");
         run_dir::log_line(&dir, line);

@@ -12,24 +12,56 @@ use std::path::{Path, PathBuf};
 pub struct RunArgs {
     #[command(flatten)]
     pub source: ConfigSource,
-    /// Output directory (default runs/<name>).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
     /// Drum rotations from the start of rotation (overrides run.rotations).
     #[arg(long)]
     pub rotations: Option<f64>,
-    /// Worker threads (default: all cores). Results do not depend on it.
-    #[arg(long)]
-    pub threads: Option<usize>,
     /// RNG seed (overrides `seed`).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Overwrite an existing run directory.
+    #[command(flatten)]
+    pub output: OutputArgs,
+}
+
+/// Where and how a run (fresh or resumed) writes.
+#[derive(clap::Args)]
+pub struct OutputArgs {
+    /// Output directory (run: runs/<name>; resume: <run>/resumed-from-<checkpoint>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Overwrite an existing output directory.
     #[arg(long)]
     pub force: bool,
     /// Write a checkpoint every `1rot`, `<N>rot` or `<N>steps` (counted from spin-up).
     #[arg(long)]
     pub checkpoint_every: Option<String>,
+}
+
+impl OutputArgs {
+    /// Creates the directory (refusing an existing one without `--force`),
+    /// writes `config.toml` and `resolved.toml`, and parses `--checkpoint-every`.
+    pub fn prepare(
+        &self,
+        default_dir: PathBuf,
+        config: &Config,
+        params: &Params,
+    ) -> Result<(PathBuf, Option<CheckpointEvery>), Failure> {
+        let checkpoints = match &self.checkpoint_every {
+            Some(text) => Some(CheckpointEvery::parse(text)?),
+            None => None,
+        };
+        let dir = self.out.clone().unwrap_or(default_dir);
+        let dir = run_dir::create(&dir, self.force).map_err(|e| Failure::runtime(e.0))?;
+        let input = toml::to_string(config).map_err(|e| Failure::runtime(e.to_string()))?;
+        io::write_atomic(&dir.join("config.toml"), input.as_bytes())
+            .map_err(|e| Failure::runtime(format!("cannot write config.toml: {e}")))?;
+        let resolved = super::config_cmd::render_resolved(config, params)?;
+        io::write_atomic(&dir.join("resolved.toml"), resolved.as_bytes())
+            .map_err(|e| Failure::runtime(format!("cannot write resolved.toml: {e}")))?;
+        Ok((dir, checkpoints))
+    }
 }
 
 /// The start-up report: collision time and stability ratios.
@@ -92,18 +124,10 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
         config.run.rotations = r;
     }
     let params = resolve(&config)?;
-    let dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("runs").join(&config.name));
-    let pool = thread_pool(args.threads)?;
-    let dir = run_dir::create(&dir, args.force).map_err(|e| Failure::runtime(e.0))?;
-    let input = toml::to_string(&config).map_err(|e| Failure::runtime(e.to_string()))?;
-    io::write_atomic(&dir.join("config.toml"), input.as_bytes())
-        .map_err(|e| Failure::runtime(format!("cannot write config.toml: {e}")))?;
-    let resolved = super::config_cmd::render_resolved(&config, &params)?;
-    io::write_atomic(&dir.join("resolved.toml"), resolved.as_bytes())
-        .map_err(|e| Failure::runtime(format!("cannot write resolved.toml: {e}")))?;
+    let pool = thread_pool(args.output.threads)?;
+    let (dir, checkpoints) =
+        args.output
+            .prepare(PathBuf::from("runs").join(&config.name), &config, &params)?;
 
     let say = |line: &str| {
         println!("{line}");
@@ -127,10 +151,6 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
         }
     }
 
-    let checkpoints = match &args.checkpoint_every {
-        Some(text) => Some(CheckpointEvery::parse(text)?),
-        None => None,
-    };
     let result = pool.install(|| -> Result<(), RunError> {
         let mut sim = Simulation::new(params.clone(), config.seed)?;
         let bar = progress_bar();

@@ -169,6 +169,21 @@ pub struct WetState {
 }
 
 impl State {
+    /// A freshly placed state: no contacts, not turning, not wetted.
+    pub fn new(particles: Particles, rng_fill_counter: u64) -> State {
+        let n = particles.len();
+        State {
+            particles,
+            contacts: ContactTable::default(),
+            walls: vec![WallContacts::default(); n],
+            step: 0,
+            phase: Phase::Settling,
+            spin_start_step: 0,
+            rng_fill_counter,
+            wetting: None,
+        }
+    }
+
     /// Active pair history keyed by (lower id, higher id), sorted: the
     /// storage-order-free form of the contact table.
     pub fn active_contacts_by_id(&self) -> Vec<([u32; 2], PairHistory)> {

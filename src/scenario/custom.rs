@@ -2,8 +2,7 @@
 //! `drum pair` runner and validation cases build their states here.
 
 use crate::config::Params;
-use crate::model::state::{ContactTable, WallContacts};
-use crate::model::{Particles, Phase, State, Vec3};
+use crate::model::{Particles, State, Vec3};
 use crate::physics::Engine;
 
 /// One hand-placed particle.
@@ -25,16 +24,7 @@ pub fn build(params: Params, placed: &[Placed]) -> (Engine, State) {
         particles.velocity[i] = p.velocity;
     }
     let n = particles.len();
-    let mut state = State {
-        particles,
-        contacts: ContactTable::default(),
-        walls: vec![WallContacts::default(); n],
-        step: 0,
-        phase: Phase::Settling,
-        spin_start_step: 0,
-        rng_fill_counter: 0,
-        wetting: None,
-    };
+    let mut state = State::new(particles, 0);
     let mut engine = Engine::new(params, n);
     engine.initial_forces(&mut state);
     (engine, state)

@@ -4,8 +4,7 @@
 
 use crate::config::Params;
 use crate::model::rng::{CounterRng, Stream};
-use crate::model::state::{ContactTable, WallContacts};
-use crate::model::{Particles, Phase, State, Vec3};
+use crate::model::{Particles, State, Vec3};
 
 /// Clearance between placed spheres and to the walls, in units of d_min.
 const CLEARANCE_PER_D_MIN: f64 = 0.05;
@@ -90,15 +89,5 @@ pub fn place_particles(params: &Params, seed: u64) -> Result<State, FillError> {
             }
         }
     }
-    let n = particles.len();
-    Ok(State {
-        particles,
-        contacts: ContactTable::default(),
-        walls: vec![WallContacts::default(); n],
-        step: 0,
-        phase: Phase::Settling,
-        spin_start_step: 0,
-        rng_fill_counter: rng.counter,
-        wetting: None,
-    })
+    Ok(State::new(particles, rng.counter))
 }
