@@ -6,11 +6,11 @@ use crate::scenario::run::RotationRow;
 
 pub const SUMMARY_SCHEMA_VERSION: u32 = 2;
 
-pub const HEADER: &str = "rotation,rotation_since_wetting,step,time_s,kinetic_energy_J,mean_speed_m_per_s,coordination,surface_angle_deg,fill_level,granule_size,accretions,erosions,free_wet,granule_volume_m3,granule_gyration_radius_m,state_blake3";
+pub const HEADER: &str = "rotation,rotation_since_wetting,step,time_s,kinetic_energy_J,mean_speed_m_per_s,coordination,surface_angle_deg,fill_level,granule_size,accretions,erosions,free_wet,granule_volume_m3,granule_gyration_radius_m,state_blake3,schema_version";
 
 pub fn format_row(r: &RotationRow) -> String {
     format!(
-        "{:.6},{:.6},{},{:.9e},{:.9e},{:.9e},{:.6},{:.4},{:.5},{},{},{},{},{:.9e},{:.9e},{}",
+        "{:.6},{:.6},{},{:.9e},{:.9e},{:.9e},{:.6},{:.4},{:.5},{},{},{},{},{:.9e},{:.9e},{},{SUMMARY_SCHEMA_VERSION}",
         r.rotation,
         r.rotation_since_wetting,
         r.step,
@@ -30,13 +30,15 @@ pub fn format_row(r: &RotationRow) -> String {
     )
 }
 
+pub const EVENTS_SCHEMA_VERSION: u32 = 1;
+
 pub const EVENTS_HEADER: &str =
-    "step,time_s,rotation,rotation_since_wetting,particle,kind,granule_size";
+    "step,time_s,rotation,rotation_since_wetting,particle,kind,granule_size,schema_version";
 
 /// One line of `events.csv`.
 pub fn format_event(e: &GranuleEvent) -> String {
     format!(
-        "{},{:.9e},{:.6},{:.6},{},{},{}",
+        "{},{:.9e},{:.6},{:.6},{},{},{},{EVENTS_SCHEMA_VERSION}",
         e.step,
         e.time,
         e.rotation,
