@@ -211,11 +211,11 @@ fn two_parameter_fit(
 
 /// A starting point for (k+, k-): k- from eq. (17), k+ from the initial slope of N+.
 fn start(model: &Model, n_r: &[f64], n_plus: &[f64], k_minus: f64) -> [f64; 2] {
-    let slope = n_r
-        .iter()
-        .zip(n_plus)
-        .find(|(x, _)| **x > 0.0)
-        .map_or(1.0, |(x, y)| y / x);
+    // The mean slope over the whole series: robust to the first few events.
+    let slope = match (n_r.last(), n_plus.last()) {
+        (Some(&x), Some(&y)) if x > 0.0 => y / x,
+        _ => 1.0,
+    };
     // dN+/dN_r at 0 = k+ (1 - N_g0 / N_w).
     let k_plus = (slope / (1.0 - model.n_g0 / model.n_wet).max(1e-3)).max(1e-3);
     [k_plus, k_minus.max(0.0)]

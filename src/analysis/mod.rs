@@ -126,7 +126,7 @@ pub fn read_events(path: &Path, model: &Model, summary: &Series) -> Result<Serie
     for (k, line) in text.lines().skip(1).enumerate() {
         let f: Vec<&str> = line.split(',').collect();
         let bad = || format!("{}: line {} is not an event row", path.display(), k + 2);
-        if f.len() != 8 {
+        if f.len() < 7 {
             return Err(bad());
         }
         let n_r: f64 = f[3].parse().map_err(|_| bad())?;
