@@ -4,21 +4,13 @@
 //! give clear errors, never a panic.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn drum(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_drum"))
-        .args(args)
-        .env("RUST_BACKTRACE", "1")
-        .output()
-        .expect("drum runs")
-}
+mod common;
+use common::drum;
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("drum-ckpt-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::scratch("ckpt", name)
 }
 
 /// A small wet drum: the quick preset with 400 particles, wetted at 0.5 rotations.

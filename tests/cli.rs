@@ -2,21 +2,13 @@
 //! allowed range, a non-zero exit and no panic; run directories are protected.
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn drum(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_drum"))
-        .args(args)
-        .env("RUST_BACKTRACE", "1")
-        .output()
-        .expect("drum runs")
-}
+mod common;
+use common::drum;
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("drum-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::scratch("cli", name)
 }
 
 /// The quick preset with one line replaced.
