@@ -73,9 +73,11 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
         .map_err(|e| Failure::runtime(e.0))?;
     let mut last = 0.0;
     let start_state = sim.state.clone();
+    let start_engine = sim.engine.clone();
     for &t in &threads {
         let pool = thread_pool(Some(t))?;
         sim.state = start_state.clone();
+        sim.engine = start_engine.clone();
         sim.engine.timings = Default::default();
         let wall = pool.install(|| -> Result<f64, crate::scenario::run::RunError> {
             let clock = Instant::now();

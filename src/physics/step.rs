@@ -84,7 +84,12 @@ pub struct Engine {
     pair_share: Vec<f64>,
     /// Per-particle stability sums s_i (`damping.rs`).
     stability_sum: Vec<f64>,
-    wall_hits: Vec<WallHits>,
+    /// Facet contacts found in pass 2 (valid up to `wall_hit_count`).
+    wall_hits: Vec<[FacetHit; MAX_WALL_CONTACTS]>,
+    wall_hit_count: Vec<u8>,
+    /// `state.walls[i].len`, kept compact so that pass 4 skips the many
+    /// particles with no facet contact without touching their history.
+    wall_history_count: Vec<u8>,
     /// Stability share of one facet contact per class [kg].
     wall_share: Vec<f64>,
     /// Largest stability share of a particle pair per class pair [kg].
@@ -171,7 +176,9 @@ impl Engine {
             pair_next: Vec::new(),
             pair_share: Vec::new(),
             stability_sum: vec![0.0; n_particles],
-            wall_hits: vec![WallHits::default(); n_particles],
+            wall_hits: vec![[EMPTY_HIT; MAX_WALL_CONTACTS]; n_particles],
+            wall_hit_count: vec![0; n_particles],
+            wall_history_count: vec![0; n_particles],
             wall_share,
         }
     }
@@ -244,6 +251,7 @@ impl Engine {
             .collect();
         state.contacts.pairs = pairs;
         state.contacts.history = history;
+        self.wall_history_count = state.walls.iter().map(|w| w.len).collect();
     }
 
     /// Elastic energy stored in normal and tangential springs of particle
@@ -411,7 +419,8 @@ impl Engine {
             });
         let t1 = Instant::now();
         // Pass 2: facet contacts and stability sums.
-        self.wall_hits.resize(n, WallHits::default());
+        self.wall_hits.resize(n, [EMPTY_HIT; MAX_WALL_CONTACTS]);
+        self.wall_hit_count.resize(n, 0);
         self.stability_sum.resize(n, 0.0);
         let index = &self.neighbours.index;
         let shares = &self.pair_share;
@@ -420,12 +429,13 @@ impl Engine {
         self.wall_hits
             .par_iter_mut()
             .with_min_len(MIN_TASK)
+            .zip(self.wall_hit_count.par_iter_mut())
             .zip(self.stability_sum.par_iter_mut())
             .enumerate()
-            .for_each(|(i, (hits, s))| {
-                hits.len = mesh.contacts(to_drum * pos[i], radius[i], &mut hits.hit) as u8;
+            .for_each(|(i, ((hits, count), s))| {
+                *count = mesh.contacts(to_drum * pos[i], radius[i], hits) as u8;
                 *s = if at_risk[i] {
-                    let mut sum = hits.len as f64 * wall_share[class[i] as usize];
+                    let mut sum = *count as f64 * wall_share[class[i] as usize];
                     for &e in
                         &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize]
                     {
@@ -473,6 +483,7 @@ impl Engine {
         // Pass 4: gather, facet forces, second half kick.
         let buffer = &self.pair_force;
         let wall_hits = &self.wall_hits;
+        let wall_hit_count = &self.wall_hit_count;
         let gravity = self.gravity;
         let half = 0.5 * dt;
         let inertia = &p.inertia;
@@ -483,92 +494,76 @@ impl Engine {
             .zip(p.velocity.par_chunks_mut(chunk))
             .zip(p.angular_velocity.par_chunks_mut(chunk))
             .zip(walls.par_chunks_mut(chunk))
+            .zip(self.wall_history_count.par_chunks_mut(chunk))
             .enumerate()
-            .for_each(|(c_index, ((((fs, ts), vs), ws), wall_hists))| {
-                for (local, f) in fs.iter_mut().enumerate() {
-                    let i = c_index * chunk + local;
-                    let (t, v, w, wall_hist) = (
-                        &mut ts[local],
-                        &mut vs[local],
-                        &mut ws[local],
-                        &mut wall_hists[local],
-                    );
-                    let r = radius[i];
-                    let mut force = gravity * mass[i];
-                    let mut torque = Vec3::zeros();
-                    for &e in
-                        &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize]
-                    {
-                        let pf = &buffer[(e & !SECOND) as usize];
-                        if e & SECOND == 0 {
-                            force += pf.force;
-                        } else {
-                            force -= pf.force;
+            .for_each(
+                |(c_index, (((((fs, ts), vs), ws), wall_hists), history_counts))| {
+                    for (local, f) in fs.iter_mut().enumerate() {
+                        let i = c_index * chunk + local;
+                        let (t, v, w) = (&mut ts[local], &mut vs[local], &mut ws[local]);
+                        let r = radius[i];
+                        let mut force = gravity * mass[i];
+                        let mut torque = Vec3::zeros();
+                        for &e in
+                            &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize]
+                        {
+                            let pf = &buffer[(e & !SECOND) as usize];
+                            if e & SECOND == 0 {
+                                force += pf.force;
+                            } else {
+                                force -= pf.force;
+                            }
+                            torque -= pf.n_cross_ft * r;
                         }
-                        torque -= pf.n_cross_ft * r;
-                    }
-                    let hits = &wall_hits[i];
-                    if hits.len > 0 || wall_hist.len > 0 {
-                        let c = &walls_coeff[class[i] as usize];
-                        let scale = if stable {
-                            damping::guard_scale(sums[i], 0.0)
-                        } else {
-                            1.0
-                        };
-                        let mut next = WallContacts::default();
-                        for h in &hits.hit[..hits.len as usize] {
-                            let n = rot * h.normal;
-                            let point = rot * h.point;
-                            let wall_velocity = Vec3::new(-point.y, point.x, 0.0) * wall_omega;
-                            let cp = ContactPoint {
-                                n,
-                                gap: -h.overlap,
-                                v_rel: *v - (*w * r).cross(&n) - wall_velocity,
+                        let hit_count = wall_hit_count[i] as usize;
+                        if hit_count > 0 || history_counts[local] > 0 {
+                            let wall_hist = &mut wall_hists[local];
+                            let c = &walls_coeff[class[i] as usize];
+                            let scale = if stable {
+                                damping::guard_scale(sums[i], 0.0)
+                            } else {
+                                1.0
                             };
-                            let before = PairHistory {
-                                spring: wall_hist.spring_of(h.facet),
-                                bridge: false,
-                            };
-                            let res = contact_force(c, None, &cp, before, dt, scale, stable);
-                            force += res.force.force;
-                            torque -= res.force.n_cross_ft * r;
-                            let slot = next.len as usize;
-                            next.facet[slot] = h.facet;
-                            next.spring[slot] = res.spring;
-                            next.len += 1;
+                            let mut next = WallContacts::default();
+                            for h in &wall_hits[i][..hit_count] {
+                                let n = rot * h.normal;
+                                let point = rot * h.point;
+                                let wall_velocity = Vec3::new(-point.y, point.x, 0.0) * wall_omega;
+                                let cp = ContactPoint {
+                                    n,
+                                    gap: -h.overlap,
+                                    v_rel: *v - (*w * r).cross(&n) - wall_velocity,
+                                };
+                                let before = PairHistory {
+                                    spring: wall_hist.spring_of(h.facet),
+                                    bridge: false,
+                                };
+                                let res = contact_force(c, None, &cp, before, dt, scale, stable);
+                                force += res.force.force;
+                                torque -= res.force.n_cross_ft * r;
+                                let slot = next.len as usize;
+                                next.facet[slot] = h.facet;
+                                next.spring[slot] = res.spring;
+                                next.len += 1;
+                            }
+                            history_counts[local] = next.len;
+                            *wall_hist = next;
                         }
-                        *wall_hist = next;
+                        *f = force;
+                        *t = torque;
+                        if kick {
+                            *v += force * (half / mass[i]);
+                            *w += torque * (half / inertia[i]);
+                        }
                     }
-                    *f = force;
-                    *t = torque;
-                    if kick {
-                        *v += force * (half / mass[i]);
-                        *w += torque * (half / inertia[i]);
-                    }
-                }
-            });
+                },
+            );
         let t4 = Instant::now();
         let tm = &mut self.timings;
         tm.pair_forces += (t1 - clock).as_secs_f64();
         tm.walls_and_sums += (t2 - t1).as_secs_f64();
         tm.rescale_and_commit += (t3 - t2).as_secs_f64();
         tm.gather_and_kick += (t4 - t3).as_secs_f64();
-    }
-}
-
-/// Facet contacts of one particle found in pass 2, used in pass 4.
-#[derive(Debug, Clone, Copy)]
-struct WallHits {
-    len: u8,
-    hit: [FacetHit; MAX_WALL_CONTACTS],
-}
-
-impl Default for WallHits {
-    fn default() -> Self {
-        WallHits {
-            len: 0,
-            hit: [EMPTY_HIT; MAX_WALL_CONTACTS],
-        }
     }
 }
 
