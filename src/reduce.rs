@@ -21,20 +21,6 @@ pub fn sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
     partial.iter().sum()
 }
 
-/// max_{i < n} f(i) (exact in any order; NaN propagates).
-pub fn max(n: usize, f: impl Fn(usize) -> f64 + Sync + Send) -> f64 {
-    (0..n).into_par_iter().with_min_len(CHUNK).map(f).reduce(
-        || f64::NEG_INFINITY,
-        |a, b| {
-            if a.is_nan() || b.is_nan() {
-                f64::NAN
-            } else {
-                a.max(b)
-            }
-        },
-    )
-}
-
 #[cfg(test)]
 mod tests {
     #[test]

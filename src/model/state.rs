@@ -58,11 +58,6 @@ impl Particles {
         order
     }
 
-    /// Storage index of particle `id`.
-    pub fn index_of(&self, id: u32) -> usize {
-        self.id.iter().position(|&x| x == id).expect("id exists")
-    }
-
     /// Reorders every array so that new index k holds old index `perm[k]`.
     pub fn permute(&mut self, perm: &[u32]) {
         fn apply<T: Copy>(v: &mut Vec<T>, perm: &[u32]) {

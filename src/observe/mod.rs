@@ -25,12 +25,6 @@ pub fn mean_speed(state: &State) -> f64 {
     reduce::sum(p.len(), |k| p.velocity[by_id[k] as usize].norm()) / p.len() as f64
 }
 
-/// Largest particle speed [m/s] (NaN if any velocity is NaN).
-pub fn max_speed(state: &State) -> f64 {
-    let p = &state.particles;
-    reduce::max(p.len(), |i| p.velocity[i].norm())
-}
-
 /// Mean particle-particle coordination number 2 N_c / N, N_c = pairs in overlap.
 pub fn coordination(state: &State) -> f64 {
     let p = &state.particles;

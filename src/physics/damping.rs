@@ -26,7 +26,7 @@
 //!    exact for an isolated equal pair). Where s_i or s_j exceeds
 //!    [`STABILITY_LIMIT`], every spring and dashpot coefficient of the contact
 //!    is scaled by STABILITY_LIMIT / max(s_i, s_j), and only there. The
-//!    a-priori bound [`guard_bound`], with the densest possible neighbourhood,
+//!    a-priori bound [`guard_bound_with`], with the densest possible neighbourhood,
 //!    says at start whether this can happen at all; the Coulomb limit mu f_n
 //!    never changes, only how fast the contact relaxes towards it.
 
@@ -74,19 +74,10 @@ pub fn guard_scale(s_i: f64, s_j: f64) -> f64 {
 }
 
 /// A-priori upper bound of s_i over all particles, with the largest number of
-/// spheres of each class that can touch one sphere (solid-angle bound) and three
-/// wall facets. The guard can only act if this exceeds [`STABILITY_LIMIT`].
-pub fn guard_bound(
-    classes: &[SizeClass],
-    pairs: &[PairCoefficients],
-    walls: &[PairCoefficients],
-    dt: f64,
-) -> f64 {
-    guard_bound_with(classes, pairs, walls, dt, &|_, _| 0.0)
-}
-
-/// As [`guard_bound`], with an extra normal damping coefficient per class pair
-/// (the largest lubrication coefficient, for instance).
+/// spheres of each class that can touch one sphere (solid-angle bound), three
+/// wall facets, and `extra_normal` added to each class pair's normal damping
+/// (the largest lubrication coefficient of wet pairs). The guard can only act
+/// if this exceeds [`STABILITY_LIMIT`].
 pub fn guard_bound_with(
     classes: &[SizeClass],
     pairs: &[PairCoefficients],
