@@ -154,3 +154,27 @@ fn config_prints_every_derived_value() {
         assert!(text.contains(key), "missing {key}");
     }
 }
+
+#[test]
+fn bad_checkpoint_cadence_and_missing_checkpoint_are_refused() {
+    let dir = scratch("cadence");
+    let out = dir.join("run");
+    for bad in ["0rot", "3", "2days", "1.5rot"] {
+        let o = drum(&[
+            "run",
+            "--preset",
+            "quick",
+            "--out",
+            out.to_str().unwrap(),
+            "--checkpoint-every",
+            bad,
+        ]);
+        assert_clean_error(&o, 2, &["--checkpoint-every", bad, "<N>rot or <N>steps"]);
+        assert!(!out.exists(), "a refused run created {}", out.display());
+    }
+    assert_clean_error(
+        &drum(&["resume", "/nonexistent/rot_0001.h5"]),
+        1,
+        &["/nonexistent/rot_0001.h5", "not a readable HDF5 file"],
+    );
+}

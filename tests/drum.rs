@@ -1,5 +1,7 @@
 //! Whole-drum tests: determinism across thread counts, the paper's stiff values.
 
+mod common;
+
 use drum::config::{self, resolve};
 use drum::model::hash::state_blake3;
 use drum::scenario::run::Simulation;
@@ -8,27 +10,11 @@ fn run_drum(preset: &str, count: u64, rotations: f64, threads: usize) -> (String
     let mut c = config::preset(preset).unwrap();
     c.particles.count = count;
     let params = resolve(&c).unwrap();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
-    pool.install(|| {
-        let mut sim = Simulation::new(params, c.seed).unwrap();
-        sim.settle(|_| {}).unwrap();
-        sim.spin_up();
-        let mut hashes = Vec::new();
-        sim.rotate(
-            rotations,
-            |_, row| {
-                hashes.push(row.state_blake3.clone());
-                Ok(())
-            },
-            |_| {},
-            |_| {},
-        )
-        .unwrap();
-        (state_blake3(&sim.state), hashes)
-    })
+    let (sim, rows) = common::pour_and_rotate(params, c.seed, threads, rotations);
+    (
+        state_blake3(&sim.state),
+        rows.into_iter().map(|r| r.state_blake3).collect(),
+    )
 }
 
 #[test]

@@ -1,6 +1,8 @@
 //! Wet physics: bridge hysteresis and rupture in a two-particle pull-off, the
 //! stiff lubrication at 60 mPa s, the granule bookkeeping, determinism.
 
+mod common;
+
 use drum::config::{self, resolve, Params};
 use drum::granule;
 use drum::model::hash::state_blake3;
@@ -165,27 +167,7 @@ fn quick_wet(
     c.wetting.as_mut().unwrap().seed_granule = 40;
     c.wetting.as_mut().unwrap().free_wet = 60;
     let params = resolve(&c).unwrap();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
-    pool.install(|| {
-        let mut sim = Simulation::new(params, c.seed).unwrap();
-        sim.settle(|_| {}).unwrap();
-        sim.spin_up();
-        let mut rows = Vec::new();
-        sim.rotate(
-            rotations,
-            |_, row| {
-                rows.push(row.clone());
-                Ok(())
-            },
-            |_| {},
-            |_| {},
-        )
-        .unwrap();
-        (sim, rows)
-    })
+    common::pour_and_rotate(params, c.seed, threads, rotations)
 }
 
 #[test]
