@@ -13,3 +13,4 @@ pub mod observe;
 pub mod physics;
 pub mod reduce;
 pub mod scenario;
+pub mod validation;

@@ -4,8 +4,10 @@ pub mod analyze;
 pub mod bench;
 pub mod config_cmd;
 pub mod inspect;
+pub mod pair;
 pub mod resume;
 pub mod run;
+pub mod validate;
 
 use crate::config::{self, Config, ConfigError};
 use clap::{Parser, Subcommand};
@@ -37,6 +39,10 @@ pub enum Command {
     Resume(resume::ResumeArgs),
     /// Describe an HDF5 file written by drum; --verify rechecks a checkpoint's hash.
     Inspect(inspect::InspectArgs),
+    /// Run the validation cases of validation/cases and print one table.
+    Validate(validate::ValidateArgs),
+    /// Drive or release two spheres and write force and gap time series.
+    Pair(pair::PairArgs),
 }
 
 /// Where a configuration comes from: a file, a preset, or the `paper` preset.
@@ -110,6 +116,8 @@ pub fn main() -> ExitCode {
         Command::Analyze(args) => analyze::run(args),
         Command::Resume(args) => resume::run(args),
         Command::Inspect(args) => inspect::run(args),
+        Command::Validate(args) => validate::run(args),
+        Command::Pair(args) => pair::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

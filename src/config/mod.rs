@@ -50,3 +50,46 @@ pub fn load_file(path: &std::path::Path) -> Result<Config, ConfigError> {
         .map_err(|e| ConfigError::new("", format!("cannot read {}: {e}", path.display())))?;
     parse(&text, &path.display().to_string())
 }
+
+/// A preset name or a config file path, with `"section.key" = value`
+/// overrides applied before the schema is checked (validation and pair cases
+/// start from a preset and change a few values).
+pub fn load_with_overrides(base: &str, overrides: &toml::Table) -> Result<Config, ConfigError> {
+    let text = match PRESETS.iter().find(|(n, _)| *n == base) {
+        Some((_, t)) => t.to_string(),
+        None => std::fs::read_to_string(base).map_err(|e| {
+            ConfigError::new(
+                "preset",
+                format!(
+                    "value {base:?} is neither a preset {:?} nor a readable file: {e}",
+                    preset_names()
+                ),
+            )
+        })?,
+    };
+    let mut table: toml::Table = toml::from_str(&text)
+        .map_err(|e| ConfigError::new("", format!("{base}: {}", e.to_string().trim_end())))?;
+    for (dotted, value) in overrides {
+        let mut keys: Vec<&str> = dotted.split('.').collect();
+        let last = keys.pop().filter(|k| !k.is_empty()).ok_or_else(|| {
+            ConfigError::new(dotted, "an override key must be `section.key` or `key`")
+        })?;
+        let mut at = &mut table;
+        for k in keys {
+            at = at
+                .entry(k.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+                .as_table_mut()
+                .ok_or_else(|| ConfigError::new(dotted, format!("`{k}` is not a table")))?;
+        }
+        at.insert(last.to_string(), value.clone());
+    }
+    toml::Value::Table(table)
+        .try_into()
+        .map_err(|e: toml::de::Error| {
+            ConfigError::new(
+                "",
+                format!("{base} with overrides: {}", e.to_string().trim_end()),
+            )
+        })
+}

@@ -5,4 +5,4 @@ pub mod laws;
 pub mod neighbours;
 pub mod step;
 
-pub use step::{DampingTreatment, Engine, PhaseTimes};
+pub use step::{DampingTreatment, Engine, NormalParts, PhaseTimes};

@@ -286,6 +286,44 @@ impl Engine {
         e
     }
 
+    /// The normal force of candidate pair `k` split by law, as the last step
+    /// applied it, given the pair's history before that step (`drum pair`).
+    ///
+    /// The step evaluated forces at the half-step velocities; they are
+    /// recovered from the stored end-of-step velocities as v - f dt / (2 m),
+    /// which is exact for driven (immovable) particles and within rounding
+    /// otherwise.
+    pub fn explain_pair(&self, state: &State, k: usize, before: PairHistory) -> NormalParts {
+        let p = &state.particles;
+        let [i, j] = state.contacts.pairs[k];
+        let (i, j) = (i as usize, j as usize);
+        let half = 0.5 * self.params.dt;
+        let v = |a: usize| p.velocity[a] - p.force[a] * (half / p.mass[a]);
+        let w = |a: usize| p.angular_velocity[a] - p.torque[a] * (half / p.inertia[a]);
+        let d = p.position[i] - p.position[j];
+        let dist = d.norm();
+        let n = d / dist;
+        let cp = ContactPoint {
+            n,
+            gap: dist - p.radius[i] - p.radius[j],
+            v_rel: v(i) - v(j) - (w(i) * p.radius[i] + w(j) * p.radius[j]).cross(&n),
+        };
+        let nc = self.n_classes;
+        let kind = p.class[i] as usize * nc + p.class[j] as usize;
+        let wet = match &self.params.liquid {
+            Some(l) if p.wet[i] && p.wet[j] => Some(&l.wet_pairs[kind]),
+            _ => None,
+        };
+        let stable = self.damping_treatment == DampingTreatment::Stable;
+        let scale = if stable {
+            damping::guard_scale(self.stability_sum[i], self.stability_sum[j])
+        } else {
+            1.0
+        };
+        let c = &self.params.pairs[kind];
+        normal_parts(c, wet, &cp, before, self.params.dt, scale, stable).0
+    }
+
     /// Forgets the neighbour list, so that the next step rebuilds it (and
     /// re-sorts the storage) as a freshly resumed run would.
     pub fn invalidate_neighbours(&mut self) {
@@ -588,13 +626,35 @@ fn pair_damping(c: &PairCoefficients, gap: f64, stable: bool) -> (f64, f64) {
     (c.gamma_n_eff, c.gamma_t_eff)
 }
 
-/// One contact point: spring-dashpot contact with Coulomb friction (eqs. 2-3)
-/// while overlapping, and for a wet pair the capillary bridge (eqs. 4-7) and
+/// The normal force of one contact split by law, as [`contact_force`]
+/// applies it: positive is repulsive [N].
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct NormalParts {
+    /// Spring-dashpot contact force, clipped at >= 0 (eq. 2).
+    pub contact: f64,
+    /// Capillary bridge force (eqs. 4-7; negative, attractive).
+    pub capillary: f64,
+    /// Lubrication force (eqs. 9-10), as integrated (exact-decay coefficient).
+    pub lubrication: f64,
+    /// Whether the bridge lives after this evaluation.
+    pub bridge: bool,
+}
+
+/// Damping coefficients that [`normal_parts`] applied [N s/m].
+#[derive(Debug, Clone, Copy, Default)]
+struct AppliedDamping {
+    normal: f64,
+    tangential: f64,
+    lubrication: f64,
+}
+
+/// Normal part of one contact point: spring-dashpot contact while
+/// overlapping, and for a wet pair the capillary bridge (eqs. 4-7) and
 /// lubrication (eqs. 9-10) while the bridge lives. `before` is the history
-/// before this step; `scale` multiplies every spring and dashpot
-/// coefficient (the stability guard of `damping.rs`).
+/// before this step; `scale` multiplies every spring and dashpot coefficient
+/// (the stability guard of `damping.rs`).
 #[inline]
-fn contact_force(
+fn normal_parts(
     c: &PairCoefficients,
     wet: Option<&WetPair>,
     cp: &ContactPoint,
@@ -602,7 +662,7 @@ fn contact_force(
     dt: f64,
     scale: f64,
     stable: bool,
-) -> ContactResult {
+) -> (NormalParts, AppliedDamping) {
     let touching = cp.gap < 0.0;
     // Hysteresis: a bridge forms at contact and lives until the gap exceeds d_rupt.
     let bridge = match wet {
@@ -616,9 +676,9 @@ fn contact_force(
     let elastic = law.normal(cp.gap).force;
     let (mut c_n, c_t) = pair_damping(c, cp.gap, stable);
     let mut c_lub = 0.0;
-    let mut f_capillary = 0.0;
+    let mut capillary = 0.0;
     if let (Some(w), true) = (wet, bridge) {
-        f_capillary = w.capillary.normal(cp.gap).force;
+        capillary = w.capillary.normal(cp.gap).force;
         let lub = w.lubrication.normal(cp.gap).damping;
         let gamma_n = if touching { c.gamma_n } else { 0.0 };
         // Exact decay of the pair's total normal damping, split in proportion.
@@ -632,14 +692,43 @@ fn contact_force(
             c_lub = total * lub / (gamma_n + lub);
         }
     }
-    let (c_n, c_t, c_lub, k_t) = (c_n * scale, c_t * scale, c_lub * scale, c.k_t * scale);
+    let applied = AppliedDamping {
+        normal: c_n * scale,
+        tangential: c_t * scale,
+        lubrication: c_lub * scale,
+    };
     let v_n = cp.n.dot(&cp.v_rel);
-    let v_t = cp.v_rel - cp.n * v_n;
-    let f_contact = if touching {
-        clipped_normal_force(scale * elastic, c_n, v_n)
+    let contact = if touching {
+        clipped_normal_force(scale * elastic, applied.normal, v_n)
     } else {
         0.0
     };
+    let parts = NormalParts {
+        contact,
+        capillary,
+        lubrication: -applied.lubrication * v_n,
+        bridge,
+    };
+    (parts, applied)
+}
+
+/// One contact point: [`normal_parts`] plus the incremental tangential
+/// spring with Coulomb friction (eq. 3), and the contact's stability share.
+#[inline]
+fn contact_force(
+    c: &PairCoefficients,
+    wet: Option<&WetPair>,
+    cp: &ContactPoint,
+    before: PairHistory,
+    dt: f64,
+    scale: f64,
+    stable: bool,
+) -> ContactResult {
+    let (parts, applied) = normal_parts(c, wet, cp, before, dt, scale, stable);
+    let touching = cp.gap < 0.0;
+    let k_t = c.k_t * scale;
+    let v_n = cp.n.dot(&cp.v_rel);
+    let v_t = cp.v_rel - cp.n * v_n;
     let mut spring = before.spring;
     let f_t = if touching {
         tangential_force(
@@ -648,14 +737,14 @@ fn contact_force(
             &v_t,
             dt,
             k_t,
-            c_t,
-            c.friction * f_contact,
+            applied.tangential,
+            c.friction * parts.contact,
         )
     } else {
         spring = Vec3::zeros();
         Vec3::zeros()
     };
-    let f_n = f_contact + f_capillary - c_lub * v_n;
+    let f_n = parts.contact + parts.capillary + parts.lubrication;
     let k_n = if touching { scale * c.k_n } else { 0.0 };
     ContactResult {
         force: PairForce {
@@ -663,7 +752,13 @@ fn contact_force(
             n_cross_ft: cp.n.cross(&f_t),
         },
         spring,
-        bridge,
-        share: damping::stability_share(c_n + c_lub, c_t, k_n, k_t, dt),
+        bridge: parts.bridge,
+        share: damping::stability_share(
+            applied.normal + applied.lubrication,
+            applied.tangential,
+            k_n,
+            k_t,
+            dt,
+        ),
     }
 }

@@ -3,5 +3,6 @@
 
 pub mod custom;
 pub mod fill;
+pub mod pair;
 pub mod run;
 pub mod wetting;

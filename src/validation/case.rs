@@ -1,0 +1,204 @@
+//! The case file: one TOML file per validation case under
+//! `validation/cases/<tier>/`, holding the scenario, its parameters, the
+//! reference files and every check's tolerance with the reason for it.
+//! The layout is written down in `validation/README.md`.
+
+use crate::scenario::pair::PairSpec;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Tier {
+    /// Against a closed form.
+    Analytic,
+    /// Against another code's output (YADE).
+    CrossCode,
+    /// Against this code itself: resumed and re-threaded runs.
+    Replay,
+}
+
+impl Tier {
+    pub fn name(self) -> &'static str {
+        match self {
+            Tier::Analytic => "analytic",
+            Tier::CrossCode => "cross-code",
+            Tier::Replay => "replay",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    pub tier: Tier,
+    pub description: String,
+    /// Runs in seconds: part of `drum validate --quick`.
+    pub quick: bool,
+    pub pair: Option<PairSpec>,
+    pub growth_fit: Option<GrowthFitSpec>,
+    pub drum_surface_angle: Option<DrumAngleSpec>,
+    pub replay: Option<ReplaySpec>,
+    #[serde(rename = "check")]
+    pub checks: Vec<Check>,
+}
+
+/// Fits of eqs. (16)-(18) to a synthetic granule series.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GrowthFitSpec {
+    /// CSV with columns n_r, n_g, n_plus, n_minus.
+    pub data: String,
+    /// N_w, wet particles.
+    pub n_w: f64,
+    /// N_g0, granule size at N_r = 0.
+    pub n_g0: f64,
+}
+
+/// The dynamic free-surface angle of a dry drum, over several seeds.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DrumAngleSpec {
+    pub preset: String,
+    #[serde(default)]
+    pub set: toml::Table,
+    pub seeds: Vec<u64>,
+    /// Rotations after spin-up.
+    pub rotations: f64,
+    /// Rotations [from, to] over which angles are averaged (the steady flow).
+    pub window: [f64; 2],
+    /// Time between samples of the angle [s].
+    pub sample_every_s: f64,
+}
+
+/// A run with checkpoints, resumed from each, and the same run on other thread counts.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReplaySpec {
+    pub preset: String,
+    #[serde(default)]
+    pub set: toml::Table,
+    /// As `drum run --checkpoint-every`.
+    pub checkpoint_every: String,
+    /// Thread counts; the first writes the checkpoints, every resume uses the last.
+    pub threads: Vec<usize>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Compare {
+    /// A scalar: ours against the reference's (looked up or measured the same way).
+    Scalar,
+    /// A force curve f(gap): the largest deviation relative to the reference's scale.
+    Curve,
+    /// Means over seeds, within `tolerance` standard errors of their difference.
+    SeedMeans,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ToleranceKind {
+    Absolute,
+    Relative,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Check {
+    /// What is measured on our side (a series quantity, a column, a fit result).
+    pub quantity: String,
+    #[serde(default = "scalar")]
+    pub compare: Compare,
+    /// Reference file(s), relative to the repository root; or `reference_value`.
+    #[serde(default)]
+    pub reference: Vec<String>,
+    pub reference_value: Option<f64>,
+    /// The reference's name for the quantity, when it differs.
+    pub reference_quantity: Option<String>,
+    pub tolerance: f64,
+    #[serde(default = "absolute")]
+    pub tolerance_kind: ToleranceKind,
+    /// Why this tolerance: what limits the agreement.
+    pub why: String,
+    /// Curve comparisons: the gap window [m] (default: the reference's range).
+    pub gap_min: Option<f64>,
+    pub gap_max: Option<f64>,
+    /// Curve comparisons: only rows where the bridge exists (default true).
+    pub bridged_only: Option<bool>,
+    /// Curve comparisons: undo eq. (9)'s regularisation before comparing.
+    #[serde(default)]
+    pub remove_asperity: bool,
+}
+
+fn scalar() -> Compare {
+    Compare::Scalar
+}
+
+fn absolute() -> ToleranceKind {
+    ToleranceKind::Absolute
+}
+
+impl Case {
+    pub fn read(path: &Path) -> Result<Case, String> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("cannot read case {}: {e}", path.display()))?;
+        let case: Case = toml::from_str(&text)
+            .map_err(|e| format!("{}: {}", path.display(), e.to_string().trim_end()))?;
+        let scenarios = [
+            case.pair.is_some(),
+            case.growth_fit.is_some(),
+            case.drum_surface_angle.is_some(),
+            case.replay.is_some(),
+        ];
+        if scenarios.iter().filter(|&&s| s).count() != 1 {
+            return Err(format!(
+                "{}: a case has exactly one of [pair], [growth_fit], [drum_surface_angle], [replay]",
+                path.display()
+            ));
+        }
+        if case.checks.is_empty() {
+            return Err(format!(
+                "{}: a case needs at least one [[check]]",
+                path.display()
+            ));
+        }
+        for c in &case.checks {
+            if c.reference.is_empty() == c.reference_value.is_none() {
+                return Err(format!(
+                    "{}: check {:?} needs exactly one of `reference` and `reference_value`",
+                    path.display(),
+                    c.quantity
+                ));
+            }
+            if !(c.tolerance.is_finite() && c.tolerance >= 0.0) {
+                return Err(format!(
+                    "{}: check {:?}: `tolerance` value {} is out of the allowed range [0, inf)",
+                    path.display(),
+                    c.quantity,
+                    c.tolerance
+                ));
+            }
+        }
+        Ok(case)
+    }
+}
+
+/// Every `*.toml` under `dir`, recursively, in sorted path order.
+pub fn discover(dir: &Path) -> Result<Vec<PathBuf>, String> {
+    let mut found = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let entries =
+            std::fs::read_dir(&d).map_err(|e| format!("cannot list {}: {e}", d.display()))?;
+        for e in entries {
+            let path = e.map_err(|e| e.to_string())?.path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if path.extension().is_some_and(|x| x == "toml") {
+                found.push(path);
+            }
+        }
+    }
+    found.sort();
+    Ok(found)
+}
