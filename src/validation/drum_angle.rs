@@ -43,6 +43,15 @@ pub fn run_seed(spec: &DrumAngleSpec, seed: u64) -> Result<Vec<Sample>, String> 
     Ok(samples)
 }
 
+/// Writes one seed's series (rotation, beta_deg) for inspection.
+pub fn write_samples(path: &std::path::Path, samples: &[Sample]) -> Result<(), String> {
+    let mut text = String::from("rotation,beta_deg\n");
+    for (r, b) in samples {
+        text.push_str(&format!("{r:.5},{b:.4}\n"));
+    }
+    crate::io::write_atomic(path, text.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))
+}
+
 /// Mean of the samples inside the rotation window.
 pub fn window_mean(samples: &[Sample], window: [f64; 2]) -> Result<f64, String> {
     let inside: Vec<f64> = samples

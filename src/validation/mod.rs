@@ -91,8 +91,12 @@ pub fn run_case(path: &Path, root: &Path, work: &Path) -> CaseOutcome {
 
 /// `validation/cases/analytic/x.toml` -> `analytic/x`.
 fn case_name(path: &Path, root: &Path) -> String {
-    let cases = root.join("validation").join("cases");
-    let rel = path.strip_prefix(&cases).unwrap_or(path);
+    let canonical = |p: &Path| p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
+    let (path, cases) = (
+        canonical(path),
+        canonical(&root.join("validation").join("cases")),
+    );
+    let rel = path.strip_prefix(&cases).unwrap_or(&path);
     rel.with_extension("").to_string_lossy().replace('\\', "/")
 }
 
@@ -133,8 +137,10 @@ fn measure_case(case: &Case, root: &Path, work: &Path) -> Result<Measured, Strin
     }
     if let Some(spec) = &case.drum_surface_angle {
         let mut means = Vec::new();
+        std::fs::create_dir_all(work).map_err(|e| format!("{}: {e}", work.display()))?;
         for &seed in &spec.seeds {
             let samples = drum_angle::run_seed(spec, seed)?;
+            drum_angle::write_samples(&work.join(format!("seed{seed}.csv")), &samples)?;
             means.push(drum_angle::window_mean(&samples, spec.window)?);
         }
         return Ok(Measured::Seeds(vec![("beta_deg".into(), means)]));
