@@ -79,6 +79,7 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
         sim.state = start_state.clone();
         sim.engine = start_engine.clone();
         sim.engine.timings = Default::default();
+        let builds_before = sim.engine.neighbours.builds;
         let wall = pool.install(|| -> Result<f64, crate::scenario::run::RunError> {
             let clock = Instant::now();
             sim.run_steps(args.steps)?;
@@ -88,7 +89,7 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
         last = n as f64 * args.steps as f64 / wall;
         println!(
             "threads={t} particles={n} steps={} wall_s={wall:.3} neighbour_builds={} particle_steps_per_s={last:.4e}",
-            args.steps, sim.engine.neighbours.builds
+            args.steps, sim.engine.neighbours.builds - builds_before
         );
         let tm = sim.engine.timings;
         println!(

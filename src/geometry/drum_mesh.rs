@@ -103,14 +103,16 @@ impl DrumMesh {
         if !(near_side || near_top || near_bottom) {
             return 0;
         }
-        let (k_lo, k_hi) = if rho <= r {
+        // Candidate sectors: those within the angular half-width asin(r / rho)
+        // of the sphere as seen from the axis. Both angles are bounded from
+        // above cheaply (only the candidate set widens, never the contacts).
+        let ratio = r / rho;
+        let (k_lo, k_hi) = if rho <= r || ratio > 0.7 {
             (0, n - 1)
         } else {
-            let mut phi = p.y.atan2(p.x);
-            if phi < 0.0 {
-                phi += 2.0 * PI;
-            }
-            let half = (r / rho).min(1.0).asin();
+            let phi = approximate_angle(p.x, p.y);
+            // asin(x) <= x / sqrt(1 - x^2) = tan(asin(x)).
+            let half = ratio / (1.0 - ratio * ratio).sqrt() + ANGLE_SLACK;
             let lo = ((phi - half) / w).floor() as i64;
             let hi = ((phi + half) / w).floor() as i64;
             if hi - lo + 1 >= n {
@@ -166,6 +168,30 @@ impl DrumMesh {
             }
         }
         kept
+    }
+}
+
+/// Bound on the error of [`approximate_angle`] [rad], with a margin.
+const ANGLE_SLACK: f64 = 0.01;
+
+/// The polar angle of (x, y) in [0, 2 pi), within 0.0039 rad: atan(t) ~
+/// pi/4 t + 0.273 t (1 - |t|) on |t| <= 1 (Rajan et al., IEEE Signal
+/// Processing Magazine 23, 2006), unfolded by octant. Cheaper than `atan2`,
+/// and only used to choose candidate facets.
+fn approximate_angle(x: f64, y: f64) -> f64 {
+    let (ax, ay) = (x.abs(), y.abs());
+    let atan_unit = |t: f64| t * (0.25 * PI + 0.273 * (1.0 - t));
+    // Angle in the first quadrant.
+    let q = if ay <= ax {
+        atan_unit(ay / ax)
+    } else {
+        0.5 * PI - atan_unit(ax / ay)
+    };
+    match (x >= 0.0, y >= 0.0) {
+        (true, true) => q,
+        (false, true) => PI - q,
+        (false, false) => PI + q,
+        (true, false) => 2.0 * PI - q,
     }
 }
 
@@ -252,6 +278,22 @@ pub fn closest_point_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> (Vec3, F
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn approximate_angle_is_within_its_slack() {
+        let mut worst: f64 = 0.0;
+        for k in 0..100_000 {
+            let a = 2.0 * PI * (k as f64 + 0.5) / 100_000.0;
+            let exact = a.sin().atan2(a.cos()).rem_euclid(2.0 * PI);
+            let mut d = (approximate_angle(a.cos(), a.sin()) - exact).abs();
+            d = d.min(2.0 * PI - d);
+            worst = worst.max(d);
+        }
+        assert!(worst < 0.0039, "worst error {worst}");
+        assert!(worst < ANGLE_SLACK);
+        assert_eq!(approximate_angle(1.0, 0.0), 0.0);
+        assert!((approximate_angle(0.0, 1.0) - 0.5 * PI).abs() < 1e-15);
+    }
 
     #[test]
     fn mesh_has_four_triangles_per_side_with_inward_normals() {

@@ -56,16 +56,10 @@ impl NeighbourList {
     }
 
     /// Largest squared displacement since the last build exceeds (skin/2)^2?
-    pub fn needs_rebuild(&self, positions: &[Vec3]) -> bool {
-        if self.reference.len() != positions.len() {
-            return true;
-        }
-        let limit = 0.25 * self.skin * self.skin;
-        positions
-            .par_iter()
-            .with_min_len(1024)
-            .zip(self.reference.par_iter())
-            .any(|(p, r)| (p - r).norm_squared() > limit)
+    /// A rebuild is due once a particle moved more than half the skin since
+    /// the last build: this squared distance [m^2].
+    pub fn rebuild_displacement_squared(&self) -> f64 {
+        0.25 * self.skin * self.skin
     }
 
     fn cell_of(&self, p: &Vec3) -> [usize; 3] {

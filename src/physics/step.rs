@@ -100,6 +100,9 @@ pub struct Engine {
     /// candidate pair of the current neighbour list touching (set at builds);
     /// only these need their exact sum each step.
     at_risk: Vec<bool>,
+    /// Whether any particle is at risk; when none is, the stability sums and
+    /// the rescale pass are skipped and the pass-1 history is final.
+    any_at_risk: bool,
     /// Gravitational acceleration [m/s^2]; (0, -g, 0) from the config.
     pub gravity: Vec3,
     /// Wall-clock seconds spent in each phase (for `drum bench`; not state).
@@ -164,6 +167,7 @@ impl Engine {
             pair_share_max,
             pair_share_max_wet,
             at_risk: Vec::new(),
+            any_at_risk: false,
             gravity: Vec3::new(0.0, -params.drum.gravity, 0.0),
             damping_treatment: DampingTreatment::Stable,
             timings: PhaseTimes::default(),
@@ -189,6 +193,7 @@ impl Engine {
         self.rebuild_neighbours(state);
         let history = state.contacts.history.clone();
         let walls = state.walls.clone();
+        self.detect_walls(state);
         self.compute_forces(state, false);
         state.contacts.history = history;
         state.walls = walls;
@@ -204,6 +209,14 @@ impl Engine {
         state.particles.permute(&perm);
         let old_walls = std::mem::take(&mut state.walls);
         state.walls = perm.iter().map(|&k| old_walls[k as usize]).collect();
+        if self.wall_hits.len() == perm.len() {
+            // Facet contacts found by the drift pass follow their particles.
+            self.wall_hits = perm.iter().map(|&k| self.wall_hits[k as usize]).collect();
+            self.wall_hit_count = perm
+                .iter()
+                .map(|&k| self.wall_hit_count[k as usize])
+                .collect();
+        }
         let p = &state.particles;
         let pairs = self.neighbours.rebuild(
             &p.position,
@@ -249,6 +262,10 @@ impl Engine {
                 bound / p.mass[i] > damping::STABILITY_LIMIT
             })
             .collect();
+        self.any_at_risk = self.at_risk.iter().any(|&r| r);
+        if !self.any_at_risk {
+            self.stability_sum.iter_mut().for_each(|s| *s = 0.0);
+        }
         state.contacts.pairs = pairs;
         state.contacts.history = history;
         self.wall_history_count = state.walls.iter().map(|w| w.len).collect();
@@ -330,40 +347,74 @@ impl Engine {
         self.neighbours.reference.clear();
     }
 
-    fn maybe_rebuild(&mut self, state: &mut State) {
-        if self.neighbours.needs_rebuild(&state.particles.position) {
-            self.rebuild_neighbours(state);
-        }
-    }
-
     /// Advances the state by one time step.
     pub fn step(&mut self, state: &mut State) {
         let dt = self.params.dt;
         let half = 0.5 * dt;
         let clock = Instant::now();
-        {
-            let p = &mut state.particles;
-            p.position
-                .par_iter_mut()
-                .with_min_len(MIN_TASK)
-                .zip(p.velocity.par_iter_mut())
-                .zip(p.angular_velocity.par_iter_mut())
-                .zip(p.force.par_iter())
-                .zip(p.torque.par_iter())
-                .zip(p.mass.par_iter())
-                .zip(p.inertia.par_iter())
-                .for_each(|((((((x, v), w), f), t), m), inertia)| {
-                    *v += f * (half / m);
-                    *w += t * (half / inertia);
-                    *x += *v * dt;
-                });
-        }
-        self.timings.kick_and_drift += clock.elapsed().as_secs_f64();
         state.step += 1;
+        // One pass per particle: first half kick, drift, the facets it now
+        // touches (drum frame of the new step), and whether it moved far
+        // enough to need a neighbour rebuild.
+        let to_drum = self.wall_frame(state).0.inverse();
+        let mesh = &self.mesh;
+        let reference = &self.neighbours.reference;
+        let have_reference = reference.len() == state.particles.len();
+        let limit = self.neighbours.rebuild_displacement_squared();
+        let n = state.particles.len();
+        self.wall_hits.resize(n, [EMPTY_HIT; MAX_WALL_CONTACTS]);
+        self.wall_hit_count.resize(n, 0);
+        let p = &mut state.particles;
+        let radius = &p.radius;
+        let chunk = chunk_len(n);
+        let moved_far = p
+            .position
+            .par_chunks_mut(chunk)
+            .zip(p.velocity.par_chunks_mut(chunk))
+            .zip(p.angular_velocity.par_chunks_mut(chunk))
+            .zip(self.wall_hits.par_chunks_mut(chunk))
+            .zip(self.wall_hit_count.par_chunks_mut(chunk))
+            .enumerate()
+            .map(|(c, ((((xs, vs), ws), hits), counts))| {
+                let mut far = !have_reference;
+                for (local, x) in xs.iter_mut().enumerate() {
+                    let i = c * chunk + local;
+                    let (v, w) = (&mut vs[local], &mut ws[local]);
+                    *v += p.force[i] * (half / p.mass[i]);
+                    *w += p.torque[i] * (half / p.inertia[i]);
+                    *x += *v * dt;
+                    counts[local] = mesh.contacts(to_drum * *x, radius[i], &mut hits[local]) as u8;
+                    far |= have_reference && (*x - reference[i]).norm_squared() > limit;
+                }
+                far
+            })
+            .reduce(|| false, |a, b| a || b);
+        self.timings.kick_and_drift += clock.elapsed().as_secs_f64();
         let clock = Instant::now();
-        self.maybe_rebuild(state);
+        if moved_far {
+            self.rebuild_neighbours(state);
+        }
         self.timings.neighbours += clock.elapsed().as_secs_f64();
         self.compute_forces(state, true);
+    }
+
+    /// Finds every particle's facet contacts at the current positions (the
+    /// drift pass does this during a step).
+    fn detect_walls(&mut self, state: &State) {
+        let to_drum = self.wall_frame(state).0.inverse();
+        let p = &state.particles;
+        let n = p.len();
+        self.wall_hits.resize(n, [EMPTY_HIT; MAX_WALL_CONTACTS]);
+        self.wall_hit_count.resize(n, 0);
+        let mesh = &self.mesh;
+        self.wall_hits
+            .par_iter_mut()
+            .with_min_len(MIN_TASK)
+            .zip(self.wall_hit_count.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (hits, count))| {
+                *count = mesh.contacts(to_drum * p.position[i], p.radius[i], hits) as u8;
+            });
     }
 
     fn wall_frame(&self, state: &State) -> (Rotation3<f64>, f64) {
@@ -386,7 +437,6 @@ impl Engine {
         let dt = self.params.dt;
         let nc = self.n_classes;
         let (rot, wall_omega) = self.wall_frame(state);
-        let to_drum = rot.inverse();
         let stable = self.damping_treatment == DampingTreatment::Stable;
         let State {
             particles: p,
@@ -396,7 +446,6 @@ impl Engine {
         } = state;
         let pairs_coeff = &self.params.pairs;
         let walls_coeff = &self.params.walls;
-        let mesh = &self.mesh;
         let pos = &p.position;
         let vel = &p.velocity;
         let ang = &p.angular_velocity;
@@ -456,34 +505,38 @@ impl Engine {
                 *share = r.share;
             });
         let t1 = Instant::now();
-        // Pass 2: facet contacts and stability sums.
-        self.wall_hits.resize(n, [EMPTY_HIT; MAX_WALL_CONTACTS]);
-        self.wall_hit_count.resize(n, 0);
+        // Pass 2: stability sums of the particles at risk (facet contacts
+        // were found in the drift pass or by `detect_walls`).
         self.stability_sum.resize(n, 0.0);
         let index = &self.neighbours.index;
-        let shares = &self.pair_share;
-        let wall_share = &self.wall_share;
-        let at_risk = &self.at_risk;
-        self.wall_hits
-            .par_iter_mut()
-            .with_min_len(MIN_TASK)
-            .zip(self.wall_hit_count.par_iter_mut())
-            .zip(self.stability_sum.par_iter_mut())
-            .enumerate()
-            .for_each(|(i, ((hits, count), s))| {
-                *count = mesh.contacts(to_drum * pos[i], radius[i], hits) as u8;
-                *s = if at_risk[i] {
-                    let mut sum = *count as f64 * wall_share[class[i] as usize];
-                    for &e in
-                        &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize]
-                    {
-                        sum += shares[(e & !SECOND) as usize];
-                    }
-                    sum / mass[i]
-                } else {
-                    0.0
-                };
-            });
+        // Whether any sum exceeds the limit, so that some contact is rescaled.
+        let mut exceeded = false;
+        if stable && self.any_at_risk {
+            let shares = &self.pair_share;
+            let wall_share = &self.wall_share;
+            let at_risk = &self.at_risk;
+            let counts = &self.wall_hit_count;
+            exceeded = self
+                .stability_sum
+                .par_iter_mut()
+                .with_min_len(MIN_TASK)
+                .enumerate()
+                .map(|(i, s)| {
+                    *s = if at_risk[i] {
+                        let mut sum = counts[i] as f64 * wall_share[class[i] as usize];
+                        for &e in
+                            &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize]
+                        {
+                            sum += shares[(e & !SECOND) as usize];
+                        }
+                        sum / mass[i]
+                    } else {
+                        0.0
+                    };
+                    *s > damping::STABILITY_LIMIT
+                })
+                .reduce(|| false, |a, b| a || b);
+        }
         let t2 = Instant::now();
         self.bridges_changed = wet_pairs.is_some()
             && self
@@ -492,18 +545,18 @@ impl Engine {
                 .with_min_len(4 * MIN_TASK)
                 .zip(contacts.history.par_iter())
                 .any(|(next, before)| next.bridge != before.bridge);
-        // Pass 3: rescale where the stability sum exceeds its limit; commit history.
-        let sums = &self.stability_sum;
-        contacts
-            .pairs
-            .par_iter()
-            .with_min_len(4 * MIN_TASK)
-            .zip(contacts.history.par_iter_mut())
-            .zip(self.pair_force.par_iter_mut())
-            .zip(self.pair_next.par_iter())
-            .for_each(|(((&[i, j], hist), force), spring)| {
-                let (i, j) = (i as usize, j as usize);
-                if stable {
+        if exceeded {
+            // Pass 3: rescale where the stability sum exceeds its limit; commit history.
+            let sums = &self.stability_sum;
+            contacts
+                .pairs
+                .par_iter()
+                .with_min_len(4 * MIN_TASK)
+                .zip(contacts.history.par_iter_mut())
+                .zip(self.pair_force.par_iter_mut())
+                .zip(self.pair_next.par_iter())
+                .for_each(|(((&[i, j], hist), force), spring)| {
+                    let (i, j) = (i as usize, j as usize);
                     let scale = damping::guard_scale(sums[i], sums[j]);
                     if scale < 1.0 {
                         let r = pair_at(i, j, hist, scale);
@@ -512,13 +565,17 @@ impl Engine {
                             spring: r.spring,
                             bridge: r.bridge,
                         };
-                        return;
+                    } else {
+                        *hist = *spring;
                     }
-                }
-                *hist = *spring;
-            });
+                });
+        } else {
+            // No coefficient is scaled: pass 1's history is final.
+            std::mem::swap(&mut contacts.history, &mut self.pair_next);
+        }
         let t3 = Instant::now();
         // Pass 4: gather, facet forces, second half kick.
+        let sums = &self.stability_sum;
         let buffer = &self.pair_force;
         let wall_hits = &self.wall_hits;
         let wall_hit_count = &self.wall_hit_count;
@@ -653,7 +710,7 @@ struct AppliedDamping {
 /// lubrication (eqs. 9-10) while the bridge lives. `before` is the history
 /// before this step; `scale` multiplies every spring and dashpot coefficient
 /// (the stability guard of `damping.rs`).
-#[inline]
+#[inline(always)]
 fn normal_parts(
     c: &PairCoefficients,
     wet: Option<&WetPair>,
@@ -714,7 +771,7 @@ fn normal_parts(
 
 /// One contact point: [`normal_parts`] plus the incremental tangential
 /// spring with Coulomb friction (eq. 3), and the contact's stability share.
-#[inline]
+#[inline(always)]
 fn contact_force(
     c: &PairCoefficients,
     wet: Option<&WetPair>,
