@@ -198,36 +198,25 @@ fn pair_writes_the_series_and_refuses_bad_input() {
     assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
     assert!(run(&["--force"]).status.success());
 
-    let bad = write(
-        &dir,
-        "bad.toml",
-        &PULL_OFF.replace("classes = [0, 0]", "classes = [0, 7]"),
-    );
-    let out = drum(&[
-        "pair",
-        bad.to_str().unwrap(),
-        "--out",
-        dir.join("b.csv").to_str().unwrap(),
-    ]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
+    // A bad [pair] value: exit 2 and one line naming the key and its range.
+    let refused = |name: &str, from: &str, to: &str| {
+        let bad = write(&dir, name, &PULL_OFF.replace(from, to));
+        let out = drum(&[
+            "pair",
+            bad.to_str().unwrap(),
+            "--out",
+            dir.join(name).with_extension("csv").to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(!err.contains("panicked"), "{err}");
+        err
+    };
+    let err = refused("bad.toml", "classes = [0, 0]", "classes = [0, 7]");
     assert!(
         err.contains("pair.classes[1]") && err.contains("[0, 2]"),
         "{err}"
     );
-    assert!(!err.contains("panicked"), "{err}");
-    let bad = write(
-        &dir,
-        "bad2.toml",
-        &PULL_OFF.replace("end_gap = 4.5e-6", "end_gap = -3e-9"),
-    );
-    let out = drum(&[
-        "pair",
-        bad.to_str().unwrap(),
-        "--out",
-        dir.join("c.csv").to_str().unwrap(),
-    ]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
+    let err = refused("bad2.toml", "end_gap = 4.5e-6", "end_gap = -3e-9");
     assert!(err.contains("pair.end_gap"), "{err}");
 }

@@ -44,6 +44,16 @@ struct ContactResult {
     share: f64,
 }
 
+impl ContactResult {
+    /// The contact's history after this evaluation.
+    fn history(&self) -> PairHistory {
+        PairHistory {
+            spring: self.spring,
+            bridge: self.bridge,
+        }
+    }
+}
+
 /// Accumulated wall-clock time per phase of the step [s].
 #[derive(Debug, Clone, Copy, Default)]
 pub struct PhaseTimes {
@@ -498,10 +508,7 @@ impl Engine {
             .for_each(|((((&[i, j], hist), force), spring), share)| {
                 let r = pair_at(i as usize, j as usize, hist, 1.0);
                 *force = r.force;
-                *spring = PairHistory {
-                    spring: r.spring,
-                    bridge: r.bridge,
-                };
+                *spring = r.history();
                 *share = r.share;
             });
         let t1 = Instant::now();
@@ -561,10 +568,7 @@ impl Engine {
                     if scale < 1.0 {
                         let r = pair_at(i, j, hist, scale);
                         *force = r.force;
-                        *hist = PairHistory {
-                            spring: r.spring,
-                            bridge: r.bridge,
-                        };
+                        *hist = r.history();
                     } else {
                         *hist = *spring;
                     }
@@ -603,11 +607,10 @@ impl Engine {
                             &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize]
                         {
                             let pf = &buffer[(e & !SECOND) as usize];
-                            if e & SECOND == 0 {
-                                force += pf.force;
-                            } else {
-                                force -= pf.force;
-                            }
+                            // +f on the pair's first particle, -f on its second;
+                            // adding -1 x f is bitwise the same as subtracting f.
+                            let sign = 1.0 - 2.0 * f64::from(e >> 31);
+                            force += pf.force * sign;
                             torque -= pf.n_cross_ft * r;
                         }
                         let hit_count = wall_hit_count[i] as usize;
