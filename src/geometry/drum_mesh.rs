@@ -279,6 +279,72 @@ pub fn closest_point_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> (Vec3, F
 mod tests {
     use super::*;
 
+    /// Every facet tested, then `contacts`' selection: the reference for its
+    /// candidate sectors.
+    fn contacts_general(m: &DrumMesh, p: Vec3, r: f64, out: &mut [FacetHit]) -> usize {
+        let mut hits = [EMPTY; MAX_WALL_HITS];
+        let mut count = 0;
+        for id in 0..m.facets.len() as u32 {
+            if let Some(h) = sphere_triangle(&m.facets[id as usize], id, p, r) {
+                if count < MAX_WALL_HITS {
+                    hits[count] = h;
+                    count += 1;
+                }
+            }
+        }
+        let has_face = hits[..count].iter().any(|h| h.feature == Feature::Face);
+        let mut kept = 0;
+        for h in &hits[..count] {
+            let duplicate = out[..kept].iter().any(|o| {
+                if h.feature == Feature::Face {
+                    o.feature == Feature::Face && (o.normal - h.normal).norm_squared() < 1e-20
+                } else {
+                    (o.point - h.point).norm_squared() <= 1e-24 * r * r
+                }
+            });
+            if (h.feature == Feature::Face || !has_face) && !duplicate && kept < out.len() {
+                out[kept] = *h;
+                kept += 1;
+            }
+        }
+        kept
+    }
+
+    const EMPTY: FacetHit = FacetHit {
+        facet: 0,
+        overlap: 0.0,
+        normal: Vec3::new(0.0, 0.0, 0.0),
+        point: Vec3::new(0.0, 0.0, 0.0),
+        feature: Feature::Face,
+    };
+
+    #[test]
+    fn candidate_sectors_find_every_contact() {
+        let m = DrumMesh::new(0.022, 0.036, 48);
+        use crate::model::rng::{CounterRng, Stream};
+        let mut rng = CounterRng::new(7, Stream::Fill);
+        let mut unit = || rng.unit();
+        let mut with_contact = 0;
+        for _ in 0..200_000 {
+            let r = 0.0005 + 0.002 * unit();
+            let rho = m.radius * (0.8 + 0.25 * unit());
+            let a = 2.0 * PI * unit();
+            let z = (unit() - 0.5) * (m.length + 0.004);
+            let p = Vec3::new(rho * a.cos(), rho * a.sin(), z);
+            let (mut a_out, mut b_out) = ([EMPTY; 4], [EMPTY; 4]);
+            let na = m.contacts(p, r, &mut a_out);
+            let nb = contacts_general(&m, p, r, &mut b_out);
+            assert_eq!(na, nb, "at {p:?}, r {r}");
+            for (x, y) in a_out[..na].iter().zip(&b_out[..nb]) {
+                assert_eq!((x.facet, x.feature), (y.facet, y.feature));
+                assert_eq!(x.overlap.to_bits(), y.overlap.to_bits());
+                assert_eq!(x.normal, y.normal);
+            }
+            with_contact += usize::from(na > 0);
+        }
+        assert!(with_contact > 10_000, "{with_contact}");
+    }
+
     #[test]
     fn approximate_angle_is_within_its_slack() {
         let mut worst: f64 = 0.0;
