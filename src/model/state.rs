@@ -60,9 +60,8 @@ impl Particles {
 
     /// Reorders every array so that new index k holds old index `perm[k]`.
     pub fn permute(&mut self, perm: &[u32]) {
-        fn apply<T: Copy>(v: &mut Vec<T>, perm: &[u32]) {
-            let old = std::mem::take(v);
-            *v = perm.iter().map(|&k| old[k as usize]).collect();
+        fn apply<T: Copy + Send + Sync>(v: &mut Vec<T>, perm: &[u32]) {
+            *v = permuted(v, perm);
         }
         apply(&mut self.position, perm);
         apply(&mut self.velocity, perm);
@@ -77,6 +76,15 @@ impl Particles {
         apply(&mut self.granule, perm);
         apply(&mut self.id, perm);
     }
+}
+
+/// `v` reordered so that new index k holds old index `perm[k]` (in parallel).
+pub fn permuted<T: Copy + Send + Sync>(v: &[T], perm: &[u32]) -> Vec<T> {
+    use rayon::prelude::*;
+    perm.par_iter()
+        .with_min_len(1024)
+        .map(|&k| v[k as usize])
+        .collect()
 }
 
 /// History of one particle pair: the tangential elastic displacement (eq. 3),
@@ -183,10 +191,12 @@ impl State {
     /// storage-order-free form of the contact table.
     pub fn active_contacts_by_id(&self) -> Vec<([u32; 2], PairHistory)> {
         let id = &self.particles.id;
+        use rayon::prelude::*;
         let mut out: Vec<([u32; 2], PairHistory)> = self
             .contacts
             .pairs
-            .iter()
+            .par_iter()
+            .with_min_len(1024)
             .zip(&self.contacts.history)
             .filter(|(_, h)| h.is_active())
             .map(|(&[i, j], h)| {
@@ -198,7 +208,8 @@ impl State {
                 ([a.min(b), a.max(b)], h)
             })
             .collect();
-        out.sort_unstable_by_key(|(k, _)| *k);
+        // Keys are unique pairs of ids, so the order is too.
+        out.par_sort_unstable_by_key(|(k, _)| *k);
         out
     }
 

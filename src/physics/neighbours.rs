@@ -78,16 +78,18 @@ impl NeighbourList {
         for (k, &i) in id.iter().enumerate() {
             by_id[i as usize] = k as u32;
         }
-        let mut keyed: Vec<(usize, u32)> = by_id
-            .iter()
-            .map(|&k| {
+        let mut keyed: Vec<(usize, u32, u32)> = by_id
+            .par_iter()
+            .with_min_len(1024)
+            .enumerate()
+            .map(|(particle_id, &k)| {
                 let [cx, cy, cz] = self.cell_of(&positions[k as usize]);
-                ((cz * ny + cy) * nx + cx, k)
+                ((cz * ny + cy) * nx + cx, particle_id as u32, k)
             })
             .collect();
-        // Stable sort by cell: ties keep ascending id.
-        keyed.sort_by_key(|&(cell, _)| cell);
-        keyed.into_iter().map(|(_, k)| k).collect()
+        // By cell, then id: the keys are unique, so the order is too.
+        keyed.par_sort_unstable_by_key(|&(cell, particle_id, _)| (cell, particle_id));
+        keyed.into_par_iter().map(|(_, _, k)| k).collect()
     }
 
     /// Rebuilds the candidate pairs (i < j, sorted) from `positions` and the
@@ -111,7 +113,8 @@ impl NeighbourList {
         let n_cells = nx * ny * nz;
         // Counting sort of particles into cells (ascending id inside each cell).
         let cells: Vec<usize> = positions
-            .iter()
+            .par_iter()
+            .with_min_len(1024)
             .map(|p| {
                 let [cx, cy, cz] = self.cell_of(p);
                 (cz * ny + cy) * nx + cx
@@ -138,14 +141,15 @@ impl NeighbourList {
             0.0
         };
         let this = &*self;
-        let found: Vec<Vec<[u32; 2]>> = (0..n)
+        // Each task collects its pairs into one vector; the concatenation
+        // order does not matter, as the pairs are sorted (and unique) below.
+        let mut pairs: Vec<[u32; 2]> = (0..n)
             .into_par_iter()
             .with_min_len(256)
-            .map(|i| {
+            .fold(Vec::new, |mut out, i| {
                 let search = 2.0 * radius[i] + skin + max_extra;
                 let span = (search / this.cell_size).ceil() as usize;
                 let [cx, cy, cz] = this.cell_of(&positions[i]);
-                let mut out = Vec::new();
                 for z in cz.saturating_sub(span)..=(cz + span).min(nz - 1) {
                     for y in cy.saturating_sub(span)..=(cy + span).min(ny - 1) {
                         let row = (z * ny + y) * nx;
@@ -171,28 +175,11 @@ impl NeighbourList {
                 }
                 out
             })
-            .collect();
-        // Counting sort by first index, then each bucket by second: sorted by (i, j).
-        let mut first_start = vec![0usize; n + 1];
-        for list in &found {
-            for p in list {
-                first_start[p[0] as usize + 1] += 1;
-            }
-        }
-        for i in 0..n {
-            first_start[i + 1] += first_start[i];
-        }
-        let mut pairs = vec![[0u32; 2]; first_start[n]];
-        let mut cursor = first_start.clone();
-        for list in &found {
-            for p in list {
-                pairs[cursor[p[0] as usize]] = *p;
-                cursor[p[0] as usize] += 1;
-            }
-        }
-        for i in 0..n {
-            pairs[first_start[i]..first_start[i + 1]].sort_unstable();
-        }
+            .reduce(Vec::new, |mut a, mut b| {
+                a.append(&mut b);
+                a
+            });
+        pairs.par_sort_unstable();
         self.index = build_index(n, &pairs, id);
         self.reference = positions.to_vec();
         self.builds += 1;
@@ -219,12 +206,34 @@ pub fn build_index(n: usize, pairs: &[[u32; 2]], id: &[u32]) -> PairIndex {
         entries[fill[*j as usize] as usize] = k as u32 | SECOND;
         fill[*j as usize] += 1;
     }
-    for i in 0..n {
-        let partner_id = |e: &u32| {
-            let [a, b] = pairs[(e & !SECOND) as usize];
-            id[if e & SECOND != 0 { a } else { b } as usize]
-        };
-        entries[offsets[i] as usize..offsets[i + 1] as usize].sort_unstable_by_key(partner_id);
-    }
+    let partner_id = |e: &u32| {
+        let [a, b] = pairs[(e & !SECOND) as usize];
+        id[if e & SECOND != 0 { a } else { b } as usize]
+    };
+    let bounds: Vec<usize> = offsets.iter().map(|&o| o as usize).collect();
+    // Partners are distinct, so each sorted segment is unique.
+    for_each_segment(&mut entries, &bounds, |_, segment| {
+        segment.sort_unstable_by_key(partner_id)
+    });
     PairIndex { offsets, entries }
+}
+
+/// Runs `job` on every segment `data[bounds[k]..bounds[k + 1]]` in parallel;
+/// segments are disjoint, so the result does not depend on the schedule.
+pub fn for_each_segment<T: Send>(
+    data: &mut [T],
+    bounds: &[usize],
+    job: impl Fn(usize, &mut [T]) + Sync,
+) {
+    let mut segments = Vec::with_capacity(bounds.len().saturating_sub(1));
+    let mut rest = data;
+    for k in 0..bounds.len().saturating_sub(1) {
+        let (head, tail) = std::mem::take(&mut rest).split_at_mut(bounds[k + 1] - bounds[k]);
+        segments.push((k, head));
+        rest = tail;
+    }
+    segments
+        .into_par_iter()
+        .with_min_len(256)
+        .for_each(|(k, segment)| job(k, segment));
 }

@@ -18,7 +18,7 @@ use super::neighbours::{NeighbourList, SECOND};
 use crate::config::resolve::PairCoefficients;
 use crate::config::Params;
 use crate::geometry::{DrumMesh, FacetHit, Feature, MAX_WALL_HITS};
-use crate::model::state::{PairHistory, WallContacts, MAX_WALL_CONTACTS};
+use crate::model::state::{permuted, PairHistory, WallContacts, MAX_WALL_CONTACTS};
 use crate::model::{State, Vec3};
 use nalgebra::Rotation3;
 use rayon::prelude::*;
@@ -217,16 +217,10 @@ impl Engine {
             .neighbours
             .spatial_order(&state.particles.position, &state.particles.id);
         state.particles.permute(&perm);
-        let old_walls = std::mem::take(&mut state.walls);
-        state.walls = perm.iter().map(|&k| old_walls[k as usize]).collect();
-        if self.wall_hits.len() == perm.len() {
-            // Facet contacts found by the drift pass follow their particles.
-            self.wall_hits = perm.iter().map(|&k| self.wall_hits[k as usize]).collect();
-            self.wall_hit_count = perm
-                .iter()
-                .map(|&k| self.wall_hit_count[k as usize])
-                .collect();
-        }
+        state.walls = permuted(&state.walls, &perm);
+        // The drift pass's facet contacts are found again in the new order
+        // (cheaper than moving them: most particles have none).
+        self.detect_walls(state);
         let p = &state.particles;
         let pairs = self.neighbours.rebuild(
             &p.position,
@@ -236,36 +230,47 @@ impl Engine {
             &p.wet,
             self.n_classes,
         );
-        let mut history = vec![PairHistory::default(); pairs.len()];
-        let mut found = 0;
-        for (k, &[i, j]) in pairs.iter().enumerate() {
+        let carried = |&[i, j]: &[u32; 2]| -> Option<PairHistory> {
             let (a, b) = (p.id[i as usize], p.id[j as usize]);
-            if let Ok(at) = active.binary_search_by_key(&[a.min(b), a.max(b)], |(key, _)| *key) {
-                history[k] = active[at].1;
-                if a > b {
-                    history[k].spring = -history[k].spring;
-                }
-                found += 1;
+            let at = active
+                .binary_search_by_key(&[a.min(b), a.max(b)], |(key, _)| *key)
+                .ok()?;
+            let mut h = active[at].1;
+            if a > b {
+                h.spring = -h.spring;
             }
-        }
+            Some(h)
+        };
+        let history: Vec<PairHistory> = pairs
+            .par_iter()
+            .with_min_len(1024)
+            .map(|pair| carried(pair).unwrap_or_default())
+            .collect();
         debug_assert_eq!(
-            found,
+            pairs.iter().filter(|pair| carried(pair).is_some()).count(),
             active.len(),
             "an active contact fell out of the neighbour list"
         );
         let index = &self.neighbours.index;
         let nc = self.n_classes;
+        let (wall_share, share_max, share_max_wet) = (
+            &self.wall_share,
+            &self.pair_share_max,
+            &self.pair_share_max_wet,
+        );
         self.at_risk = (0..p.len())
+            .into_par_iter()
+            .with_min_len(256)
             .map(|i| {
                 let ci = p.class[i] as usize;
-                let mut bound = MAX_WALL_CONTACTS as f64 * self.wall_share[ci];
+                let mut bound = MAX_WALL_CONTACTS as f64 * wall_share[ci];
                 for &e in &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize] {
                     let [a, b] = pairs[(e & !SECOND) as usize];
                     let other = (if e & SECOND != 0 { a } else { b }) as usize;
                     let table = if p.wet[i] && p.wet[other] {
-                        &self.pair_share_max_wet
+                        share_max_wet
                     } else {
-                        &self.pair_share_max
+                        share_max
                     };
                     bound += table[ci * nc + p.class[other] as usize];
                 }
