@@ -80,7 +80,7 @@ const MIN_TASK: usize = 128;
 /// Length of the fixed chunks a particle pass is cut into: a few per thread,
 /// so that rayon schedules a handful of large tasks per pass.
 fn chunk_len(n: usize) -> usize {
-    n.div_ceil(4 * rayon::current_num_threads()).max(MIN_TASK)
+    n.div_ceil(16 * rayon::current_num_threads()).max(MIN_TASK)
 }
 
 #[derive(Clone)]
