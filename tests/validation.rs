@@ -115,6 +115,20 @@ start_gap = -2e-9
 end_gap = 4.5e-6
 "#;
 
+/// `drum validate --case CASE` against this repository's references.
+fn validate_case(case: &Path, extra: &[&str]) -> std::process::Output {
+    let root = root();
+    let mut args = vec![
+        "validate",
+        "--case",
+        case.to_str().unwrap(),
+        "--root",
+        root.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    drum(&args)
+}
+
 #[test]
 fn a_wrong_reference_fails_the_case_and_the_command() {
     let dir = scratch("validate", "wrong");
@@ -125,13 +139,7 @@ fn a_wrong_reference_fails_the_case_and_the_command() {
             "{PULL_OFF}\n[[check]]\nquantity = \"rupture_gap_m\"\nreference_value = 3.0e-6\ntolerance = 1e-9\nwhy = \"a deliberately wrong reference\"\n"
         ),
     );
-    let out = drum(&[
-        "validate",
-        "--case",
-        case.to_str().unwrap(),
-        "--root",
-        root().to_str().unwrap(),
-    ]);
+    let out = validate_case(&case, &[]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(1), "{stdout}");
     assert!(stdout.contains("FAIL"), "{stdout}");
@@ -143,15 +151,7 @@ fn validate_writes_json_and_markdown_reports() {
     let dir = scratch("validate", "report");
     let case = root().join("validation/cases/analytic/capillary_richefeu_equal.toml");
     let stem = dir.join("report");
-    let out = drum(&[
-        "validate",
-        "--case",
-        case.to_str().unwrap(),
-        "--root",
-        root().to_str().unwrap(),
-        "--report",
-        stem.to_str().unwrap(),
-    ]);
+    let out = validate_case(&case, &["--report", stem.to_str().unwrap()]);
     assert!(
         out.status.success(),
         "{}",
