@@ -3,7 +3,7 @@
 use drum::config::{self, resolve, Params};
 use drum::model::{State, Vec3};
 use drum::physics::{DampingTreatment, Engine};
-use drum::scenario::custom::{build, refresh_forces, Placed};
+use drum::scenario::custom::{build, facing_pair, refresh_forces, Placed};
 
 /// The `quick` preset resolved with a chosen damping and friction; a 1 mm
 /// smallest class; drum at rest.
@@ -24,24 +24,8 @@ fn params_with(restitution: Option<f64>, friction: f64) -> Params {
 }
 
 fn two_spheres(params: Params, speed: f64) -> (Engine, State) {
-    let r = params.classes[0].radius;
-    let gap = 0.2 * r;
-    let placed = [
-        Placed {
-            position: Vec3::new(-(r + 0.5 * gap), 0.0, 0.0),
-            velocity: Vec3::new(speed, 0.0, 0.0),
-            class: 0,
-        },
-        Placed {
-            position: Vec3::new(r + 0.5 * gap, 0.0, 0.0),
-            velocity: Vec3::new(-speed, 0.0, 0.0),
-            class: 0,
-        },
-    ];
-    let (mut engine, mut state) = build(params, &placed);
-    engine.gravity = Vec3::zeros();
-    refresh_forces(&mut engine, &mut state);
-    (engine, state)
+    let gap = 0.2 * params.classes[0].radius;
+    facing_pair(params, [0, 0], gap, speed)
 }
 
 /// Runs a head-on collision; returns (restitution, contact duration [s]).
@@ -187,20 +171,7 @@ fn paper_damping_is_stable_where_explicit_damping_diverges() {
     assert!(params.stability.normal_damping_ratio > 5.0);
     let run = |treatment: DampingTreatment| {
         let r = params.classes[0].radius;
-        let placed = [
-            Placed {
-                position: Vec3::new(-r * 1.001, 0.0, 0.0),
-                velocity: Vec3::new(1e-3, 0.0, 0.0),
-                class: 0,
-            },
-            Placed {
-                position: Vec3::new(r * 1.001, 0.0, 0.0),
-                velocity: Vec3::new(-1e-3, 0.0, 0.0),
-                class: 0,
-            },
-        ];
-        let (mut engine, mut state) = build(params.clone(), &placed);
-        engine.gravity = Vec3::zeros();
+        let (mut engine, mut state) = facing_pair(params.clone(), [0, 0], 0.002 * r, 1e-3);
         engine.damping_treatment = treatment;
         refresh_forces(&mut engine, &mut state);
         let mut peak: f64 = 0.0;

@@ -147,6 +147,51 @@ fn a_wrong_reference_fails_the_case_and_the_command() {
 }
 
 #[test]
+fn malformed_cases_are_refused_with_the_file_and_the_reason() {
+    let dir = scratch("validate", "malformed");
+    let check = "\n[[check]]\nquantity = \"rupture_gap_m\"\nreference_value = 3.7e-6\ntolerance = 1e-9\nwhy = \"test\"\n";
+    let cases = [
+        // A typo in a config override is caught by the schema.
+        (
+            "override.toml",
+            format!("{PULL_OFF}[pair.set]\n\"particles.cout\" = 10\n{check}"),
+            "cout",
+        ),
+        // No reference at all.
+        (
+            "noref.toml",
+            format!("{PULL_OFF}\n[[check]]\nquantity = \"rupture_gap_m\"\ntolerance = 1e-9\nwhy = \"test\"\n"),
+            "needs exactly one of `reference` and `reference_value`",
+        ),
+        // A reference file that does not exist.
+        (
+            "missing.toml",
+            format!("{PULL_OFF}\n[[check]]\nquantity = \"rupture_gap_m\"\nreference = [\"validation/reference/none.csv\"]\ntolerance = 1e-9\nwhy = \"test\"\n"),
+            "none.csv",
+        ),
+    ];
+    for (name, text, needle) in cases {
+        let case = write(&dir, name, &text);
+        let out = validate_case(&case, &[]);
+        let all = format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(out.status.code(), Some(1), "{name}: {all}");
+        assert!(all.contains(needle), "{name}: {all}");
+        assert!(!all.contains("panicked"), "{name}: {all}");
+    }
+    let out = drum(&[
+        "validate",
+        "--case",
+        dir.join("absent.toml").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("is not a file"));
+}
+
+#[test]
 fn validate_writes_json_and_markdown_reports() {
     let dir = scratch("validate", "report");
     let case = root().join("validation/cases/analytic/capillary_richefeu_equal.toml");

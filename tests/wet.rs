@@ -9,7 +9,7 @@ use drum::model::hash::state_blake3;
 use drum::model::{State, Vec3};
 use drum::physics::laws::NormalLaw;
 use drum::physics::{DampingTreatment, Engine};
-use drum::scenario::custom::{build, refresh_forces, Placed};
+use drum::scenario::custom::{facing_pair, refresh_forces};
 use drum::scenario::run::Simulation;
 
 fn paper_params(viscosity: f64) -> Params {
@@ -26,22 +26,8 @@ fn paper_params_with(viscosity: f64, surface_tension: f64) -> Params {
 
 /// Two wet smallest-class particles on the x axis, `gap` apart, no gravity.
 fn wet_pair(params: Params, gap: f64, speed: f64) -> (Engine, State) {
-    let r = params.classes[0].radius;
-    let placed = [
-        Placed {
-            position: Vec3::new(-(r + 0.5 * gap), 0.0, 0.0),
-            velocity: Vec3::new(speed, 0.0, 0.0),
-            class: 0,
-        },
-        Placed {
-            position: Vec3::new(r + 0.5 * gap, 0.0, 0.0),
-            velocity: Vec3::new(-speed, 0.0, 0.0),
-            class: 0,
-        },
-    ];
-    let (mut engine, mut state) = build(params, &placed);
+    let (mut engine, mut state) = facing_pair(params, [0, 0], gap, speed);
     state.particles.wet.iter_mut().for_each(|w| *w = true);
-    engine.gravity = Vec3::zeros();
     engine.invalidate_neighbours();
     refresh_forces(&mut engine, &mut state);
     (engine, state)

@@ -69,14 +69,13 @@ pub fn run(args: ValidateArgs) -> Result<(), Failure> {
     if args.work.is_none() {
         let _ = std::fs::remove_dir_all(&work);
     }
-    let report = pool.install(|| {
-        Report::new(
-            outcomes,
-            args.quick,
-            clock.elapsed().as_secs_f64(),
-            &args.root,
-        )
-    });
+    let report = Report::new(
+        outcomes,
+        args.quick,
+        clock.elapsed().as_secs_f64(),
+        pool.current_num_threads(),
+        &args.root,
+    );
     print!("{}", report.text());
     if let Some(path) = &args.report {
         report.write(path).map_err(Failure::runtime)?;

@@ -34,3 +34,31 @@ pub fn build(params: Params, placed: &[Placed]) -> (Engine, State) {
 pub fn refresh_forces(engine: &mut Engine, state: &mut State) {
     engine.initial_forces(state);
 }
+
+/// Two spheres of size classes `classes` on the x axis, `gap` apart (surface
+/// separation, negative in overlap), sphere 1 at -x moving at +`speed` and
+/// sphere 2 at +x moving at -`speed` [m/s], without gravity, forces computed.
+/// The two-particle tests and `drum pair` start from this.
+pub fn facing_pair(params: Params, classes: [u8; 2], gap: f64, speed: f64) -> (Engine, State) {
+    let [c1, c2] = classes;
+    let (r1, r2) = (
+        params.classes[c1 as usize].radius,
+        params.classes[c2 as usize].radius,
+    );
+    let placed = [
+        Placed {
+            position: Vec3::new(-(r1 + 0.5 * gap), 0.0, 0.0),
+            velocity: Vec3::new(speed, 0.0, 0.0),
+            class: c1,
+        },
+        Placed {
+            position: Vec3::new(r2 + 0.5 * gap, 0.0, 0.0),
+            velocity: Vec3::new(-speed, 0.0, 0.0),
+            class: c2,
+        },
+    ];
+    let (mut engine, mut state) = build(params, &placed);
+    engine.gravity = Vec3::zeros();
+    refresh_forces(&mut engine, &mut state);
+    (engine, state)
+}

@@ -8,11 +8,11 @@
 //! force of 1 N changes it by 1e-307 m/s per step) while the pair's laws
 //! still use the class-pair effective mass, as in the drum.
 
-use super::custom::{build, refresh_forces, Placed};
+use super::custom::{facing_pair, refresh_forces};
 use crate::config::error::{check_open_low, check_range};
 use crate::config::{self, resolve, ConfigError, Params};
 use crate::model::state::PairHistory;
-use crate::model::{State, Vec3};
+use crate::model::State;
 use crate::physics::Engine;
 use serde::{Deserialize, Serialize};
 
@@ -214,31 +214,14 @@ impl PairRun {
 
     fn initial(&self) -> (Engine, State) {
         let spec = &self.spec;
-        let [c1, c2] = spec.classes;
-        let (r1, r2) = (
-            self.params.classes[c1 as usize].radius,
-            self.params.classes[c2 as usize].radius,
-        );
-        let half_speed = 0.5 * spec.speed;
-        let sign = if spec.motion == Motion::PullOff {
-            -1.0
+        // Sphere 1 moves towards +x (approach, collision) or -x (pull-off).
+        let speed = if spec.motion == Motion::PullOff {
+            -0.5 * spec.speed
         } else {
-            1.0
+            0.5 * spec.speed
         };
-        let placed = [
-            Placed {
-                position: Vec3::new(-(r1 + 0.5 * spec.start_gap), 0.0, 0.0),
-                velocity: Vec3::new(sign * half_speed, 0.0, 0.0),
-                class: c1,
-            },
-            Placed {
-                position: Vec3::new(r2 + 0.5 * spec.start_gap, 0.0, 0.0),
-                velocity: Vec3::new(-sign * half_speed, 0.0, 0.0),
-                class: c2,
-            },
-        ];
-        let (mut engine, mut state) = build(self.params.clone(), &placed);
-        engine.gravity = Vec3::zeros();
+        let (mut engine, mut state) =
+            facing_pair(self.params.clone(), spec.classes, spec.start_gap, speed);
         let p = &mut state.particles;
         if spec.motion != Motion::Collision {
             p.mass.iter_mut().for_each(|m| *m = DRIVEN_MASS);

@@ -19,13 +19,19 @@ pub struct Report {
 }
 
 impl Report {
-    pub fn new(cases: Vec<CaseOutcome>, quick: bool, seconds: f64, root: &Path) -> Report {
+    pub fn new(
+        cases: Vec<CaseOutcome>,
+        quick: bool,
+        seconds: f64,
+        threads: usize,
+        root: &Path,
+    ) -> Report {
         let failed = cases.iter().filter(|c| !c.pass()).count();
         Report {
             date_utc: utc_now(),
             commit: git_commit(root),
             drum_version: env!("CARGO_PKG_VERSION").to_string(),
-            threads: rayon::current_num_threads(),
+            threads,
             quick,
             seconds,
             passed: cases.len() - failed,
