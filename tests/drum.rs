@@ -46,7 +46,7 @@ fn paper_values_pour_settle_and_flow() {
     let mut c = config::preset("paper").unwrap();
     c.particles.count = 500;
     let params = resolve(&c).unwrap();
-    assert!(params.stability.damping_guard);
+    assert!(drum::physics::stability::report(&params).damping_guard);
     let mut sim = Simulation::new(params, c.seed).unwrap();
     let settle = sim.settle(|_| {}).expect("settles");
     assert!(
@@ -71,12 +71,8 @@ fn neighbour_rebuilds_at_arbitrary_steps_do_not_change_the_state() {
     sim.settle(|_| {}).unwrap();
     sim.spin_up();
     sim.run_steps(2000).unwrap();
-    let mut other = Simulation {
-        engine: sim.engine.clone(),
-        state: sim.state.clone(),
-        events: Vec::new(),
-        seed: sim.seed,
-    };
+    let mut other = Simulation::from_state(sim.params().clone(), sim.state.clone(), sim.seed);
+    other.engine = sim.engine.clone();
     for k in 0..3000u64 {
         if k % 397 == 0 {
             other.engine.invalidate_neighbours();

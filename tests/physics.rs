@@ -1,7 +1,9 @@
 //! Two-body and single-particle tests of the engine against closed forms.
 
+use drum::config::resolve::PairLaw;
 use drum::config::{self, resolve, Params};
 use drum::model::{State, Vec3};
+use drum::physics::stability;
 use drum::physics::{DampingTreatment, Engine};
 use drum::scenario::custom::{build, facing_pair, refresh_forces, Placed};
 
@@ -14,7 +16,7 @@ fn params_with(restitution: Option<f64>, friction: f64) -> Params {
     match restitution {
         Some(e) => c.contact.restitution = Some(e),
         None => {
-            c.contact.damping = config::schema::DampingModel::Constant;
+            c.contact.damping = Some(config::schema::DampingModel::Constant);
             c.contact.gamma_n = Some(0.0);
             c.contact.gamma_t = Some(0.0);
         }
@@ -67,7 +69,10 @@ fn head_on_collision_matches_restitution_and_contact_time() {
         let speed = 0.05;
         let (mut engine, mut state) = two_spheres(params, speed);
         let (e, t) = collide(&mut engine, &mut state, speed);
-        let (e_ref, t_ref) = clipped_spring_dashpot(pc.k_n, pc.gamma_n, pc.m_eff);
+        let PairLaw::Linear { k_n, gamma_n, .. } = pc.law else {
+            panic!("the quick preset is linear")
+        };
+        let (e_ref, t_ref) = clipped_spring_dashpot(k_n, gamma_n, pc.m_eff);
         // dt = t_c/50: velocity-Verlet errors are O((w dt)^2) ~ 0.4 % on e;
         // the duration is counted in whole steps, so +-1 step = 2 %.
         assert!(
@@ -79,7 +84,7 @@ fn head_on_collision_matches_restitution_and_contact_time() {
             "t_c = {t}, closed form {t_ref}"
         );
         // The clipped law separates earlier than the unclipped half period.
-        assert!(t_ref < std::f64::consts::PI / (pc.k_n / pc.m_eff).sqrt());
+        assert!(t_ref < std::f64::consts::PI / (k_n / pc.m_eff).sqrt());
     }
 }
 
@@ -123,7 +128,7 @@ fn slide_distance(phi_deg: f64, mu: f64, time: f64) -> (f64, f64) {
     let r = params.classes[0].radius;
     let m = params.classes[0].mass;
     let phi = phi_deg.to_radians();
-    let overlap = m * g * phi.cos() / params.pairs[0].k_n;
+    let overlap = m * g * phi.cos() / params.pairs[0].linear_k_n().unwrap();
     let placed = [Placed {
         position: centroid + facet.normal * (r - overlap),
         velocity: Vec3::zeros(),
@@ -168,7 +173,7 @@ fn paper_damping_is_stable_where_explicit_damping_diverges() {
     let mut c = config::preset("paper").unwrap();
     c.particles.count = 500;
     let params = resolve(&c).unwrap();
-    assert!(params.stability.normal_damping_ratio > 5.0);
+    assert!(stability::report(&params).normal_damping_ratio > 5.0);
     let run = |treatment: DampingTreatment| {
         let r = params.classes[0].radius;
         let (mut engine, mut state) = facing_pair(params.clone(), [0, 0], 0.002 * r, 1e-3);

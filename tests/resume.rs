@@ -5,7 +5,6 @@
 use drum::config::{self, resolve};
 use drum::model::hash::state_blake3;
 use drum::model::snapshot::Snapshot;
-use drum::physics::Engine;
 use drum::scenario::run::Simulation;
 
 #[test]
@@ -27,12 +26,7 @@ fn continuing_from_a_snapshot_is_bitwise_the_uninterrupted_run() {
     let snap = Snapshot::from_state(&sim.state);
     let restored = snap.to_state().unwrap();
     assert_eq!(state_blake3(&restored), state_blake3(&sim.state));
-    let mut resumed = Simulation {
-        engine: Engine::new(params, restored.particles.len()),
-        state: restored,
-        events: Vec::new(),
-        seed: sim.seed,
-    };
+    let mut resumed = Simulation::from_state(params, restored, sim.seed);
     for sim in [&mut sim, &mut resumed] {
         sim.rotate(0.45, |_, _| Ok(()), |_| {}, |_| {}).unwrap();
     }

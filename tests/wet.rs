@@ -8,7 +8,7 @@ use drum::granule;
 use drum::model::hash::state_blake3;
 use drum::model::{State, Vec3};
 use drum::physics::laws::NormalLaw;
-use drum::physics::{DampingTreatment, Engine};
+use drum::physics::{ContactModel, DampingTreatment, Engine};
 use drum::scenario::custom::{facing_pair, refresh_forces};
 use drum::scenario::run::Simulation;
 
@@ -45,7 +45,7 @@ fn gap_of(state: &State) -> f64 {
 #[test]
 fn no_bridge_forms_between_wet_particles_that_do_not_touch() {
     let params = paper_params(1e-3);
-    let rupture = params.liquid.as_ref().unwrap().rupture_distances[0];
+    let rupture = ContactModel::new(&params).reach()[0];
     // Start inside the rupture distance, at rest: no contact, so no bridge and no force.
     let (mut engine, mut state) = wet_pair(params, 0.5 * rupture, 0.0);
     for _ in 0..100 {
@@ -61,9 +61,9 @@ fn no_bridge_forms_between_wet_particles_that_do_not_touch() {
 #[test]
 fn bridge_forms_at_contact_and_ruptures_at_d_rupt() {
     let params = paper_params(0.0);
-    let liquid = params.liquid.clone().unwrap();
-    let rupture = liquid.rupture_distances[0];
-    let law = liquid.wet_pairs[0].capillary;
+    let model = ContactModel::new(&params);
+    let rupture = model.reach()[0];
+    let law = model.wet.as_ref().unwrap()[0].capillary;
     let (mut engine, mut state) = wet_pair(params, -1e-9, 0.0);
     engine.step(&mut state);
     assert!(bridged(&state), "touching wet particles form a bridge");
@@ -114,7 +114,7 @@ fn bridge_forms_at_contact_and_ruptures_at_d_rupt() {
 #[test]
 fn stiff_lubrication_at_60_mpas_is_stable_where_explicit_diverges() {
     let params = paper_params_with(60e-3, 1e-12);
-    assert!(params.stability.lubrication_damping_ratio > 100.0);
+    assert!(drum::physics::stability::report(&params).lubrication_damping_ratio > 100.0);
     let run = |treatment: DampingTreatment| {
         let (mut engine, mut state) = wet_pair(params.clone(), -1e-10, 5e-4);
         engine.damping_treatment = treatment;

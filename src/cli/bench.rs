@@ -78,8 +78,7 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
         let pool = thread_pool(Some(t))?;
         sim.state = start_state.clone();
         sim.engine = start_engine.clone();
-        sim.engine.timings = Default::default();
-        let builds_before = sim.engine.neighbours.builds;
+        sim.totals = Default::default();
         let wall = pool.install(|| -> Result<f64, crate::scenario::run::RunError> {
             let clock = Instant::now();
             sim.run_steps(args.steps)?;
@@ -89,9 +88,9 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
         last = n as f64 * args.steps as f64 / wall;
         println!(
             "threads={t} particles={n} steps={} wall_s={wall:.3} neighbour_builds={} particle_steps_per_s={last:.4e}",
-            args.steps, sim.engine.neighbours.builds - builds_before
+            args.steps, sim.totals.rebuilds
         );
-        let tm = sim.engine.timings;
+        let tm = sim.totals.times;
         println!(
             "  phases [s]: kick+drift {:.3}, neighbours {:.3}, pair forces {:.3}, walls+sums {:.3}, rescale+commit {:.3}, gather+kick {:.3}",
             tm.kick_and_drift, tm.neighbours, tm.pair_forces, tm.walls_and_sums, tm.rescale_and_commit, tm.gather_and_kick

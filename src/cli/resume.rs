@@ -11,7 +11,6 @@ use super::{thread_pool, Failure};
 use crate::config::{self, resolve};
 use crate::io::{checkpoint, run_dir};
 use crate::model::Phase;
-use crate::physics::Engine;
 use crate::scenario::run::{RunError, Simulation};
 use std::path::{Path, PathBuf};
 
@@ -95,13 +94,7 @@ pub fn run(args: ResumeArgs) -> Result<(), Failure> {
     say(&describe(&params));
     say(&stability_report(&params));
     let result = pool.install(|| -> Result<(), RunError> {
-        let n = state.particles.len();
-        let mut sim = Simulation {
-            engine: Engine::new(params.clone(), n),
-            state,
-            events: Vec::new(),
-            seed: config.seed,
-        };
+        let mut sim = Simulation::from_state(params.clone(), state, config.seed);
         let session = Session {
             dir: &dir,
             config: &config,

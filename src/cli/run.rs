@@ -66,7 +66,8 @@ impl OutputArgs {
 
 /// The start-up report: collision time and stability ratios.
 pub fn stability_report(p: &Params) -> String {
-    let s = &p.stability;
+    let s = crate::physics::stability::report(p);
+    let ts = &s.time_scales;
     let regime = |x: f64| {
         if x < 1.0 {
             "explicit"
@@ -79,11 +80,11 @@ pub fn stability_report(p: &Params) -> String {
          stability: sqrt(k_n/m_eff) dt = {:.3} (limit 2), sqrt(k_t/m_t) dt = {:.3} (limit 2), omega dt = {:.3e} rad\n\
          damping: gamma_n dt/m_eff = {:.3} ({}), gamma_t dt/m_t = {:.3} ({}), lubrication at contact c dt/m_eff = {:.3} ({}); stability sum bound {:.3} (limit 0.9) -> guard {}",
         p.dt,
-        s.collision_time_min,
-        s.collision_time_min / p.dt,
-        s.normal_spring_ratio,
-        s.tangential_spring_ratio,
-        s.omega_dt,
+        ts.collision_time_min,
+        ts.collision_time_min / p.dt,
+        ts.normal_spring_ratio,
+        ts.tangential_spring_ratio,
+        ts.omega_dt,
         s.normal_damping_ratio,
         regime(s.normal_damping_ratio),
         s.tangential_damping_ratio,

@@ -1,12 +1,12 @@
-//! Resolution of a [`Config`] into [`Params`]: every derived value, in SI,
+//! Resolution of a [`Config`] into [`Params`]: every derived number, in SI,
 //! computed once and never changed during a run.
+//!
+//! Plain data only: the physics builds its contact laws, their reach and the
+//! stability bounds from `Params` (`physics::contact`, `physics::stability`);
+//! nothing here depends on the engine.
 
 use super::error::{check_open_low, check_range, ConfigError};
-use super::schema::{BridgeVolume, CapillaryLaw, Config, DampingModel};
-use crate::physics::laws::{
-    capillary_lambert::Lambert, capillary_richefeu::Richefeu, capillary_willett::Willett,
-    lubrication::Lubrication, Capillary, WetPair,
-};
+use super::schema::{BridgeVolume, CapillaryLaw, Config, ContactModel, DampingModel};
 use serde::Serialize;
 use std::f64::consts::PI;
 
@@ -26,40 +26,100 @@ pub struct SizeClass {
 pub struct PairCoefficients {
     /// Effective mass m_a m_b / (m_a + m_b), or m_a for a wall [kg].
     pub m_eff: f64,
-    pub k_n: f64,
-    pub k_t: f64,
-    /// Normal dashpot gamma_n [N s/m], eq. (2).
-    pub gamma_n: f64,
-    /// Tangential dashpot gamma_t [N s/m], eq. (3).
-    pub gamma_t: f64,
+    /// Effective radius R* = r_a r_b / (r_a + r_b), or r_a for a wall [m].
+    pub r_eff: f64,
+    /// Coulomb friction coefficient mu, eq. (3).
     pub friction: f64,
-    /// gamma_n replaced by its exact-decay coefficient for this dt [N s/m] (`physics::damping`).
-    pub gamma_n_eff: f64,
-    /// gamma_t replaced by its exact-decay coefficient for this dt, with m_t = 2/7 m_eff [N s/m].
-    pub gamma_t_eff: f64,
+    /// The contact law's own coefficients (`contact.model`).
+    pub law: PairLaw,
 }
 
-/// Printed at start: what the explicit integrator can and cannot hold.
+/// The coefficients of `contact.model` for one kind of contact.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+#[serde(tag = "model", rename_all = "snake_case")]
+pub enum PairLaw {
+    /// Linear spring-dashpot, eqs. (2)-(3).
+    Linear {
+        k_n: f64,
+        k_t: f64,
+        /// Normal dashpot gamma_n [N s/m], eq. (2).
+        gamma_n: f64,
+        /// Tangential dashpot gamma_t [N s/m], eq. (3).
+        gamma_t: f64,
+    },
+    /// Hertz-Mindlin with restitution damping (LIGGGHTS `hertz`, `tangential history`).
+    HertzMindlin {
+        /// Effective Young's modulus E* = Y / (2 (1 - nu^2)) for one material [Pa].
+        e_star: f64,
+        /// Effective shear modulus G* = Y / (4 (2 - nu)(1 + nu)) for one material [Pa].
+        g_star: f64,
+        /// beta = ln e / sqrt(ln^2 e + pi^2) (negative; 0 for e = 1).
+        beta: f64,
+    },
+}
+
+impl PairCoefficients {
+    /// Linear normal stiffness k_n [N/m]; `None` for Hertz-Mindlin, whose
+    /// stiffness grows with the overlap.
+    pub fn linear_k_n(&self) -> Option<f64> {
+        match self.law {
+            PairLaw::Linear { k_n, .. } => Some(k_n),
+            PairLaw::HertzMindlin { .. } => None,
+        }
+    }
+
+    /// Largest overlap of a head-on undamped collision at speed `v` [m]:
+    /// (m* v^2 / k_n)^(1/2) (linear), (15 m* v^2 / (16 E* sqrt(R*)))^(2/5) (Hertz).
+    pub fn peak_overlap(&self, v: f64) -> f64 {
+        match self.law {
+            PairLaw::Linear { k_n, .. } => (self.m_eff * v * v / k_n).sqrt(),
+            PairLaw::HertzMindlin { e_star, .. } => {
+                (15.0 * self.m_eff * v * v / (16.0 * e_star * self.r_eff.sqrt())).powf(0.4)
+            }
+        }
+    }
+
+    /// Undamped collision time [s]: pi sqrt(m* / k_n) (linear), or Hertz's
+    /// 2.868 (m*^2 / (R* E*^2 v))^(1/5) at impact speed `v`.
+    pub fn collision_time(&self, v: f64) -> f64 {
+        match self.law {
+            PairLaw::Linear { k_n, .. } => PI * (self.m_eff / k_n).sqrt(),
+            PairLaw::HertzMindlin { e_star, .. } => {
+                2.868 * (self.m_eff * self.m_eff / (self.r_eff * e_star * e_star * v)).powf(0.2)
+            }
+        }
+    }
+
+    /// Normal and tangential stiffness at overlap `delta` [N/m]: k_n, k_t
+    /// (linear), or dF/ddelta = 2 E* sqrt(R* delta) and 8 G* sqrt(R* delta) (Hertz-Mindlin).
+    pub fn stiffness_at(&self, delta: f64) -> (f64, f64) {
+        match self.law {
+            PairLaw::Linear { k_n, k_t, .. } => (k_n, k_t),
+            PairLaw::HertzMindlin { e_star, g_star, .. } => {
+                let a = (self.r_eff * delta).sqrt();
+                (2.0 * e_star * a, 8.0 * g_star * a)
+            }
+        }
+    }
+}
+
+/// How fast the explicit integrator has to be to resolve a collision (the
+/// physics adds the damping ratios and the guard bound: `physics::stability`).
 #[derive(Debug, Clone, Serialize)]
-pub struct Stability {
-    /// Undamped collision time pi sqrt(m_eff / k_n) of the smallest pair [s].
+pub struct TimeScales {
+    /// Impact speed the Hertz collision time and the peak overlap refer to:
+    /// a fall of one drum diameter, sqrt(2 g d_c) [m/s].
+    pub impact_speed: f64,
+    /// Undamped collision time of the smallest pair (or particle-wall contact)
+    /// [s]; for Hertz at `impact_speed`.
     pub collision_time_min: f64,
-    /// sqrt(k_n / m_eff) dt of the smallest pair; velocity-Verlet needs < 2.
+    /// sqrt(k_n/m_eff) dt of the smallest pair (Hertz: tangent stiffness at
+    /// the peak overlap); velocity-Verlet needs < 2.
     pub normal_spring_ratio: f64,
-    /// sqrt(k_t / m_t) dt with the tangential effective mass m_t = 2/7 m_eff; needs < 2.
+    /// sqrt(k_t/m_t) dt with the tangential effective mass m_t = 2/7 m_eff; needs < 2.
     pub tangential_spring_ratio: f64,
     /// omega dt [rad per step].
     pub omega_dt: f64,
-    /// gamma_n dt / m_eff of the smallest pair (explicit limit 2).
-    pub normal_damping_ratio: f64,
-    /// gamma_t dt / m_t of the smallest pair (explicit limit 2).
-    pub tangential_damping_ratio: f64,
-    /// Lubrication at contact, c_max dt / m_eff, for the smallest wet pair (0 when dry).
-    pub lubrication_damping_ratio: f64,
-    /// Upper bound of the per-particle stability sum s_i (see `physics::damping`);
-    /// only above `STABILITY_LIMIT` can the guard scale any contact.
-    pub damping_guard_bound: f64,
-    pub damping_guard: bool,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -89,15 +149,10 @@ pub struct LiquidParams {
     pub asperity: f64,
     pub capillary: CapillaryLaw,
     pub bridge_volume: BridgeVolume,
-    /// Bridge volume V_b per class pair [m^3].
+    /// Bridge volume V_b per class pair, `bridge_volumes[a * n_classes + b]` [m^3].
     pub bridge_volumes: Vec<f64>,
-    /// Rupture distance per class pair [m].
-    pub rupture_distances: Vec<f64>,
-    /// Largest lubrication coefficient 3/2 pi R^2 eta / delta_n0 per class pair [N s/m].
-    pub lubrication_max: Vec<f64>,
-    /// Laws per class pair, `wet_pairs[a * n_classes + b]`.
-    #[serde(skip)]
-    pub wet_pairs: Vec<WetPair>,
+    /// c of eq. (7), the decay length prefactor.
+    pub decay_length_prefactor: f64,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -125,7 +180,7 @@ pub struct Params {
     /// `walls[a]`.
     pub walls: Vec<PairCoefficients>,
     pub skin: f64,
-    pub stability: Stability,
+    pub time_scales: TimeScales,
     /// Settling: kinetic energy per particle threshold [J].
     pub settle_ke_per_particle: f64,
     pub settle_min_time: f64,
@@ -159,17 +214,24 @@ pub fn damping_ratio_for_restitution(e: f64) -> f64 {
     -l / (PI * PI + l * l).sqrt()
 }
 
+/// beta = ln e / sqrt(ln^2 e + pi^2) of the Hertz-Mindlin dashpots (0 for e = 1).
+pub fn hertz_beta(e: f64) -> f64 {
+    if e >= 1.0 {
+        return 0.0;
+    }
+    let l = e.ln();
+    l / (l * l + PI * PI).sqrt()
+}
+
+/// Effective radius R* = r_a r_b / (r_a + r_b) of two spheres [m].
+fn pair_radius(ra: f64, rb: f64) -> f64 {
+    ra * rb / (ra + rb)
+}
+
 /// Area of a circular segment of height `s * r` in a circle of radius r, over r^2.
 fn segment_area_fraction(s: f64) -> f64 {
     let c = 1.0 - s;
     c.acos() - c * (1.0 - c * c).max(0.0).sqrt()
-}
-
-/// Largest number of non-overlapping spheres of radius `r` that can touch a sphere
-/// of radius `big`: the solid-angle bound 2 / (1 - cos theta), sin theta = r / (big + r).
-pub fn kissing_bound(big: f64, r: f64) -> f64 {
-    let s = r / (big + r);
-    2.0 / (1.0 - (1.0 - s * s).sqrt())
 }
 
 pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
@@ -283,8 +345,6 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
 
     // Contact coefficients.
     let c = &config.contact;
-    let k_n = check_open_low("contact.k_n", c.k_n, 0.0, 1e12)?;
-    let k_t = check_range("contact.k_t", c.k_t, 0.0, 1e12)?;
     let mu = check_range("contact.friction", c.friction, 0.0, 10.0)?;
     let mu_wall = check_range(
         "contact.wall_friction",
@@ -292,107 +352,193 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
         0.0,
         10.0,
     )?;
-    let need = |key: &str, v: Option<f64>, model: &str| -> Result<f64, ConfigError> {
-        v.ok_or_else(|| {
-            ConfigError::new(
+    let model_name = match c.model {
+        ContactModel::Linear => "linear",
+        ContactModel::HertzMindlin => "hertz_mindlin",
+    };
+    let need = |key: &str, v: Option<f64>, why: &str| -> Result<f64, ConfigError> {
+        v.ok_or_else(|| ConfigError::new(key, format!("is required when {why}")))
+    };
+    let refuse = |key: &str, v: Option<f64>| -> Result<(), ConfigError> {
+        match v {
+            Some(_) => Err(ConfigError::new(
                 key,
-                format!("is required when contact.damping = \"{model}\""),
-            )
-        })
+                format!("does not apply to contact.model = \"{model_name}\"; remove it"),
+            )),
+            None => Ok(()),
+        }
     };
     let nc = classes.len();
     let mut pairs = Vec::with_capacity(nc * nc);
     let mut walls = Vec::with_capacity(nc);
-    let (gn_const, gt_const, zeta) = match c.damping {
-        DampingModel::Constant => {
-            let gn = check_range(
-                "contact.gamma_n",
-                need("contact.gamma_n", c.gamma_n, "constant")?,
+    let model_why = format!("contact.model = \"{model_name}\"");
+    match c.model {
+        ContactModel::Linear => {
+            refuse("contact.youngs_modulus", c.youngs_modulus)?;
+            refuse("contact.poisson_ratio", c.poisson_ratio)?;
+            let k_n = check_open_low(
+                "contact.k_n",
+                need("contact.k_n", c.k_n, &model_why)?,
                 0.0,
-                1e6,
+                1e12,
             )?;
-            let gt = check_range(
-                "contact.gamma_t",
-                need("contact.gamma_t", c.gamma_t, "constant")?,
+            let k_t = check_range(
+                "contact.k_t",
+                need("contact.k_t", c.k_t, &model_why)?,
                 0.0,
-                1e6,
+                1e12,
             )?;
-            (gn, gt, 0.0)
-        }
-        DampingModel::Restitution | DampingModel::ClassSeries => {
-            let model = if c.damping == DampingModel::Restitution {
-                "restitution"
-            } else {
-                "class_series"
+            let damping = c.damping.ok_or_else(|| {
+                ConfigError::new(
+                    "contact.damping",
+                    "is required when contact.model = \"linear\": constant, restitution or class_series",
+                )
+            })?;
+            let damping_name = match damping {
+                DampingModel::Constant => "constant",
+                DampingModel::Restitution => "restitution",
+                DampingModel::ClassSeries => "class_series",
             };
-            let e = check_open_low(
-                "contact.restitution",
-                need("contact.restitution", c.restitution, model)?,
-                0.0,
-                1.0,
-            )?;
-            (0.0, 0.0, damping_ratio_for_restitution(e))
-        }
-    };
-    let class_c: Vec<f64> = classes
-        .iter()
-        .map(|cl| 2.0 * zeta * (2.0 * k_n * cl.mass).sqrt())
-        .collect();
-    for a in 0..nc {
-        for b in 0..nc {
-            let (ma, mb) = (classes[a].mass, classes[b].mass);
-            let m_eff = ma * mb / (ma + mb);
-            let (gamma_n, gamma_t) = match c.damping {
-                DampingModel::Constant => (gn_const, gt_const),
-                DampingModel::Restitution => (2.0 * zeta * (k_n * m_eff).sqrt(), 0.0),
-                DampingModel::ClassSeries => {
-                    let s = class_c[a] + class_c[b];
-                    (
-                        if s > 0.0 {
-                            class_c[a] * class_c[b] / s
-                        } else {
-                            0.0
-                        },
+            let damping_why = format!("contact.damping = \"{damping_name}\"");
+            let (gn_const, gt_const, zeta) = match damping {
+                DampingModel::Constant => {
+                    let gn = check_range(
+                        "contact.gamma_n",
+                        need("contact.gamma_n", c.gamma_n, &damping_why)?,
                         0.0,
-                    )
+                        1e6,
+                    )?;
+                    let gt = check_range(
+                        "contact.gamma_t",
+                        need("contact.gamma_t", c.gamma_t, &damping_why)?,
+                        0.0,
+                        1e6,
+                    )?;
+                    (gn, gt, 0.0)
+                }
+                DampingModel::Restitution | DampingModel::ClassSeries => {
+                    let e = check_open_low(
+                        "contact.restitution",
+                        need("contact.restitution", c.restitution, &damping_why)?,
+                        0.0,
+                        1.0,
+                    )?;
+                    (0.0, 0.0, damping_ratio_for_restitution(e))
                 }
             };
-            pairs.push(PairCoefficients {
-                m_eff,
+            let class_c: Vec<f64> = classes
+                .iter()
+                .map(|cl| 2.0 * zeta * (2.0 * k_n * cl.mass).sqrt())
+                .collect();
+            let linear = |gamma_n: f64, gamma_t: f64| PairLaw::Linear {
                 k_n,
                 k_t,
                 gamma_n,
                 gamma_t,
-                friction: mu,
-                gamma_n_eff: 0.0,
-                gamma_t_eff: 0.0,
-            });
+            };
+            for a in 0..nc {
+                for b in 0..nc {
+                    let (ma, mb) = (classes[a].mass, classes[b].mass);
+                    let m_eff = ma * mb / (ma + mb);
+                    let (gamma_n, gamma_t) = match damping {
+                        DampingModel::Constant => (gn_const, gt_const),
+                        DampingModel::Restitution => (2.0 * zeta * (k_n * m_eff).sqrt(), 0.0),
+                        DampingModel::ClassSeries => {
+                            let s = class_c[a] + class_c[b];
+                            (
+                                if s > 0.0 {
+                                    class_c[a] * class_c[b] / s
+                                } else {
+                                    0.0
+                                },
+                                0.0,
+                            )
+                        }
+                    };
+                    pairs.push(PairCoefficients {
+                        m_eff,
+                        r_eff: pair_radius(classes[a].radius, classes[b].radius),
+                        friction: mu,
+                        law: linear(gamma_n, gamma_t),
+                    });
+                }
+                let m_eff = classes[a].mass;
+                let (gamma_n, gamma_t) = match damping {
+                    DampingModel::Constant => (gn_const, gt_const),
+                    DampingModel::Restitution => (2.0 * zeta * (k_n * m_eff).sqrt(), 0.0),
+                    DampingModel::ClassSeries => (class_c[a], 0.0),
+                };
+                walls.push(PairCoefficients {
+                    m_eff,
+                    r_eff: classes[a].radius,
+                    friction: mu_wall,
+                    law: linear(gamma_n, gamma_t),
+                });
+            }
         }
-        let m_eff = classes[a].mass;
-        let (gamma_n, gamma_t) = match c.damping {
-            DampingModel::Constant => (gn_const, gt_const),
-            DampingModel::Restitution => (2.0 * zeta * (k_n * m_eff).sqrt(), 0.0),
-            DampingModel::ClassSeries => (class_c[a], 0.0),
-        };
-        walls.push(PairCoefficients {
-            m_eff,
-            k_n,
-            k_t,
-            gamma_n,
-            gamma_t,
-            friction: mu_wall,
-            gamma_n_eff: 0.0,
-            gamma_t_eff: 0.0,
-        });
+        ContactModel::HertzMindlin => {
+            refuse("contact.k_n", c.k_n)?;
+            refuse("contact.k_t", c.k_t)?;
+            refuse("contact.gamma_n", c.gamma_n)?;
+            refuse("contact.gamma_t", c.gamma_t)?;
+            if !matches!(c.damping, None | Some(DampingModel::Restitution)) {
+                return Err(ConfigError::new(
+                    "contact.damping",
+                    "contact.model = \"hertz_mindlin\" takes its damping from contact.restitution; remove contact.damping or set it to \"restitution\"",
+                ));
+            }
+            let y = check_open_low(
+                "contact.youngs_modulus",
+                need("contact.youngs_modulus", c.youngs_modulus, &model_why)?,
+                0.0,
+                1e13,
+            )?;
+            let nu = check_range(
+                "contact.poisson_ratio",
+                need("contact.poisson_ratio", c.poisson_ratio, &model_why)?,
+                0.0,
+                0.5,
+            )?;
+            let e = check_open_low(
+                "contact.restitution",
+                need("contact.restitution", c.restitution, &model_why)?,
+                0.0,
+                1.0,
+            )?;
+            let law = PairLaw::HertzMindlin {
+                e_star: y / (2.0 * (1.0 - nu * nu)),
+                g_star: y / (4.0 * (2.0 - nu) * (1.0 + nu)),
+                beta: hertz_beta(e),
+            };
+            for a in 0..nc {
+                for b in 0..nc {
+                    let (ma, mb) = (classes[a].mass, classes[b].mass);
+                    pairs.push(PairCoefficients {
+                        m_eff: ma * mb / (ma + mb),
+                        r_eff: pair_radius(classes[a].radius, classes[b].radius),
+                        friction: mu,
+                        law,
+                    });
+                }
+                walls.push(PairCoefficients {
+                    m_eff: classes[a].mass,
+                    r_eff: classes[a].radius,
+                    friction: mu_wall,
+                    law,
+                });
+            }
+        }
     }
 
-    // Time step and stability.
-    let m_eff_min = pairs
+    // Time step: the collision time of the smallest pair (or wall contact).
+    let impact_speed = (2.0 * gravity * diameter).sqrt();
+    let smallest = pairs
         .iter()
         .chain(walls.iter())
-        .map(|p| p.m_eff)
-        .fold(f64::INFINITY, f64::min);
-    let collision_time_min = PI * (m_eff_min / k_n).sqrt();
+        .min_by(|x, y| x.m_eff.total_cmp(&y.m_eff))
+        .copied()
+        .expect("at least one pair");
+    let collision_time_min = smallest.collision_time(impact_speed);
     let t = &config.time;
     let dt = match t.dt {
         Some(dt) => check_open_low("time.dt", dt, 0.0, 1.0)?,
@@ -405,11 +551,6 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
             )? * collision_time_min
         }
     };
-    for p in pairs.iter_mut().chain(walls.iter_mut()) {
-        use crate::physics::damping::{exact_decay_coefficient, TANGENTIAL_MASS_FACTOR};
-        p.gamma_n_eff = exact_decay_coefficient(p.gamma_n, p.m_eff, dt);
-        p.gamma_t_eff = exact_decay_coefficient(p.gamma_t, TANGENTIAL_MASS_FACTOR * p.m_eff, dt);
-    }
     let liquid = match &config.liquid {
         None => None,
         Some(l) => {
@@ -427,7 +568,7 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
             let asperity =
                 check_open_low("liquid.asperity_per_d_min", l.asperity_per_d_min, 0.0, 1.0)?
                     * d_min;
-            let mut wet_pairs = Vec::with_capacity(nc * nc);
+            let mut bridge_volumes = Vec::with_capacity(nc * nc);
             for a in 0..nc {
                 for b in 0..nc {
                     let (ra, rb) = (classes[a].radius, classes[b].radius);
@@ -436,23 +577,7 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
                         BridgeVolume::Smaller => vol(ra.min(rb)),
                         BridgeVolume::Mean => 0.5 * (vol(ra) + vol(rb)),
                     };
-                    let v_b = w * v_g;
-                    let capillary = match l.capillary {
-                        CapillaryLaw::Richefeu => {
-                            Capillary::Richefeu(Richefeu::new(gs, theta, ra, rb, v_b, c_lambda))
-                        }
-                        CapillaryLaw::Willett => {
-                            Capillary::Willett(Willett::new(gs, theta, ra, rb, v_b))
-                        }
-                        CapillaryLaw::Lambert => {
-                            Capillary::Lambert(Lambert::new(gs, theta, ra, rb, v_b))
-                        }
-                    };
-                    wet_pairs.push(WetPair {
-                        capillary,
-                        lubrication: Lubrication::new(eta, ra, rb, asperity),
-                        volume: v_b,
-                    });
+                    bridge_volumes.push(w * v_g);
                 }
             }
             Some(LiquidParams {
@@ -463,13 +588,8 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
                 asperity,
                 capillary: l.capillary,
                 bridge_volume: l.bridge_volume,
-                bridge_volumes: wet_pairs.iter().map(|p| p.volume).collect(),
-                rupture_distances: wet_pairs.iter().map(|p| p.capillary.rupture()).collect(),
-                lubrication_max: wet_pairs
-                    .iter()
-                    .map(|p| p.lubrication.max_damping())
-                    .collect(),
-                wet_pairs,
+                bridge_volumes,
+                decay_length_prefactor: c_lambda,
             })
         }
     };
@@ -499,42 +619,17 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
             })
         }
     };
-    let smallest = pairs
-        .iter()
-        .chain(walls.iter())
-        .min_by(|x, y| x.m_eff.total_cmp(&y.m_eff))
-        .copied()
-        .expect("at least one pair");
     let m_t = 2.0 / 7.0 * smallest.m_eff;
-    let normal_spring_ratio = (k_n / smallest.m_eff).sqrt() * dt;
-    let tangential_spring_ratio = (k_t / m_t).sqrt() * dt;
+    let (k_n_ref, k_t_ref) = smallest.stiffness_at(smallest.peak_overlap(impact_speed));
+    let normal_spring_ratio = (k_n_ref / smallest.m_eff).sqrt() * dt;
+    let tangential_spring_ratio = (k_t_ref / m_t).sqrt() * dt;
     let omega_dt = omega * dt;
-    let lubrication_max = |a: usize, b: usize| {
-        liquid
-            .as_ref()
-            .filter(|_| wetting.is_some())
-            .map_or(0.0, |l| l.lubrication_max[a * nc + b])
-    };
-    let damping_guard_bound =
-        crate::physics::damping::guard_bound_with(&classes, &pairs, &walls, dt, &lubrication_max);
-    let lubrication_damping_ratio = lubrication_max(0, 0) * dt / pairs[0].m_eff;
-    let stability = Stability {
-        collision_time_min,
-        normal_spring_ratio,
-        tangential_spring_ratio,
-        omega_dt,
-        normal_damping_ratio: smallest.gamma_n * dt / smallest.m_eff,
-        tangential_damping_ratio: smallest.gamma_t * dt / m_t,
-        lubrication_damping_ratio,
-        damping_guard_bound,
-        damping_guard: damping_guard_bound > crate::physics::damping::STABILITY_LIMIT,
-    };
     if normal_spring_ratio >= 2.0 {
         return Err(ConfigError::new(
             "time.dt",
             format!(
                 "value {dt:.3e} s gives sqrt(k_n/m_eff) dt = {normal_spring_ratio:.3} for the smallest pair, over the velocity-Verlet limit 2 (collision time {collision_time_min:.3e} s); use dt < {:.3e} s",
-                2.0 * smallest.m_eff.sqrt() / k_n.sqrt()
+                2.0 * smallest.m_eff.sqrt() / k_n_ref.sqrt()
             ),
         ));
     }
@@ -552,6 +647,13 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
             format!("value {dt:.3e} s turns the drum by omega dt = {omega_dt:.3e} rad per step; the allowed range is (0, 1e-2]"),
         ));
     }
+    let time_scales = TimeScales {
+        impact_speed,
+        collision_time_min,
+        normal_spring_ratio,
+        tangential_spring_ratio,
+        omega_dt,
+    };
 
     let r = &config.run;
     let rotations = check_open_low("run.rotations", r.rotations, 0.0, 1e6)?;
@@ -603,7 +705,7 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
         pairs,
         walls,
         skin,
-        stability,
+        time_scales,
         settle_ke_per_particle: settle_fraction * mean_mass * gravity * d_mean,
         settle_min_time: settle_min * fall_time,
         settle_max_time: settle_max * fall_time,

@@ -192,26 +192,47 @@ pub enum DampingModel {
     ClassSeries,
 }
 
+/// The contact law (`contact.model`): which sub-models fill the normal,
+/// damping and tangential slots of `physics::contact`.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactModel {
+    /// Linear spring-dashpot with Coulomb friction, eqs. (2)-(3) of the paper.
+    #[default]
+    Linear,
+    /// Hertz normal force, Mindlin tangential stiffness, damping from a
+    /// restitution coefficient (LIGGGHTS `model hertz tangential history`).
+    HertzMindlin,
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ContactConfig {
-    /// Normal stiffness k_n [N/m], eq. (2); also used for walls.
-    pub k_n: f64,
-    /// Tangential stiffness k_t [N/m], eq. (3).
-    pub k_t: f64,
-    /// Coulomb friction coefficient mu between particles.
+    /// `linear` (eqs. 2-3, the paper's) or `hertz_mindlin`.
+    #[serde(default)]
+    pub model: ContactModel,
+    /// Normal stiffness k_n [N/m] (linear).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub k_n: Option<f64>,
+    /// Tangential stiffness k_t [N/m] (linear).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub k_t: Option<f64>,
+    /// Young's modulus Y [Pa] of particles and walls (hertz_mindlin).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub youngs_modulus: Option<f64>,
+    /// Poisson's ratio nu of particles and walls (hertz_mindlin).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub poisson_ratio: Option<f64>,
     pub friction: f64,
-    /// Coulomb friction coefficient between particles and drum facets.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wall_friction: Option<f64>,
-    pub damping: DampingModel,
-    /// Normal damping gamma_n [N s/m] (`damping = "constant"`).
+    /// How the dashpots are set (linear; hertz_mindlin always uses `restitution`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping: Option<DampingModel>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gamma_n: Option<f64>,
-    /// Tangential damping gamma_t [N s/m] (`damping = "constant"`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gamma_t: Option<f64>,
-    /// Target restitution coefficient (`restitution`, `class_series`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub restitution: Option<f64>,
 }

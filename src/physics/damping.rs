@@ -26,11 +26,9 @@
 //!    exact for an isolated equal pair). Where s_i or s_j exceeds
 //!    [`STABILITY_LIMIT`], every spring and dashpot coefficient of the contact
 //!    is scaled by STABILITY_LIMIT / max(s_i, s_j), and only there. The
-//!    a-priori bound [`guard_bound_with`], with the densest possible neighbourhood,
+//!    a-priori bound `physics::stability::guard_bound`, with the densest possible neighbourhood,
 //!    says at start whether this can happen at all; the Coulomb limit mu f_n
 //!    never changes, only how fast the contact relaxes towards it.
-
-use crate::config::resolve::{kissing_bound, PairCoefficients, SizeClass};
 
 /// Tangential effective mass over the normal one for two solid spheres.
 pub const TANGENTIAL_MASS_FACTOR: f64 = 2.0 / 7.0;
@@ -73,36 +71,14 @@ pub fn guard_scale(s_i: f64, s_j: f64) -> f64 {
     }
 }
 
-/// A-priori upper bound of s_i over all particles, with the largest number of
-/// spheres of each class that can touch one sphere (solid-angle bound), three
-/// wall facets, and `extra_normal` added to each class pair's normal damping
-/// (the largest lubrication coefficient of wet pairs). The guard can only act
-/// if this exceeds [`STABILITY_LIMIT`].
-pub fn guard_bound_with(
-    classes: &[SizeClass],
-    pairs: &[PairCoefficients],
-    walls: &[PairCoefficients],
-    dt: f64,
-    extra_normal: &dyn Fn(usize, usize) -> f64,
-) -> f64 {
-    let nc = classes.len();
-    let share = |p: &PairCoefficients, extra: f64| {
-        let cn = exact_decay_coefficient(p.gamma_n + extra, p.m_eff, dt);
-        let ct = exact_decay_coefficient(p.gamma_t, TANGENTIAL_MASS_FACTOR * p.m_eff, dt);
-        stability_share(cn, ct, p.k_n, p.k_t, dt)
-    };
-    let mut bound: f64 = 0.0;
-    for a in 0..nc {
-        let m = classes[a].mass;
-        let worst_pair = (0..nc)
-            .map(|b| {
-                kissing_bound(classes[a].radius, classes[b].radius)
-                    * share(&pairs[a * nc + b], extra_normal(a, b))
-            })
-            .fold(0.0, f64::max);
-        bound = bound.max((worst_pair + 3.0 * share(&walls[a], 0.0)) / m);
-    }
-    bound
+/// How dashpot coefficients enter the step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DampingTreatment {
+    /// Exact pair decay plus the per-particle guard (this module).
+    Stable,
+    /// The raw coefficients, explicitly: diverges once c dt / m_eff > 2
+    /// (kept so that tests can show what the plain update does).
+    Explicit,
 }
 
 #[cfg(test)]

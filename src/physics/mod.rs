@@ -1,8 +1,13 @@
-//! Dynamics: interaction laws, stiff-damping treatment, neighbour search and the time step.
+//! Dynamics: interaction laws, the contact model composed of them, the
+//! stiff-damping treatment, neighbour search and the time step.
 
+pub mod contact;
 pub mod damping;
 pub mod laws;
 pub mod neighbours;
+pub mod stability;
 pub mod step;
 
-pub use step::{DampingTreatment, Engine, NormalParts, PhaseTimes};
+pub use contact::{ContactModel, NormalParts};
+pub use damping::DampingTreatment;
+pub use step::{Engine, PhaseTimes, StepReport, StepTotals};

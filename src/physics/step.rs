@@ -1,60 +1,39 @@
-//! One time step: velocity-Verlet (eq. 1) in the LAMMPS `nve/sphere` form.
+//! One time step: velocity-Verlet (eq. 1) in the LAMMPS `nve/sphere` form, as
+//! a short list of named passes over separate data (rapier's pipeline shape):
 //!
-//! 1. half kick and drift of every particle (independent, parallel);
-//! 2. neighbour list rebuilt if a particle moved more than half the skin;
-//! 3. (stiff damping only) per-particle damping guard sums (`damping.rs`);
-//! 4. pair forces, in parallel, each into its own slot of the pair buffer;
-//! 5. per particle, in parallel: gravity + its pairs' slots summed in pair order
-//!    + its facet contacts, then the second half kick.
+//! 1. [`Engine::kick_drift_and_find_walls`]: per particle, the first half kick,
+//!    the drift, the facets it now touches (drum frame of the new step) and
+//!    whether it moved far enough to need a neighbour rebuild;
+//! 2. [`Engine::rebuild_neighbours`], only then: storage re-sorted by cell,
+//!    candidate pairs rebuilt, pair history carried over by particle ids;
+//! 3. [`Engine::pair_forces`]: every candidate pair's force, unscaled, into its
+//!    own slot of the pair buffer (history read, not written);
+//! 4. [`Engine::stability_sums`]: per particle at risk, its stability sum s_i
+//!    (`damping.rs`); whether any exceeds the limit;
+//! 5. [`Engine::guard_and_commit`]: the few pairs whose s_i or s_j exceeds the
+//!    limit recomputed with scaled coefficients; the pair history committed;
+//! 6. [`Engine::gather_walls_and_kick`]: per particle, gravity + its pairs'
+//!    slots summed in pair order (its partners' ids ascending) + its facet
+//!    contacts, then the second half kick.
 //!
-//! No step writes to memory another thread reads in the same phase, and every
-//! sum runs in a fixed order, so the result is bitwise independent of the
-//! number of threads.
+//! No pass writes memory another thread reads in the same pass, and every sum
+//! runs in a fixed order over fixed chunks, so the result is bitwise
+//! independent of the number of threads. [`Engine::step`] returns a
+//! [`StepReport`] (per-pass wall-clock times and what happened); buffers live
+//! in a [`Workspace`], the contact laws in a [`ContactModel`].
 
-use super::damping;
-use super::laws::spring_dashpot::{clipped_normal_force, tangential_force, SpringDashpot};
-use super::laws::{NormalLaw, WetPair};
+use super::contact::{evaluate, normal_parts, ContactModel, ContactPoint, NormalParts, PairForce};
+use super::damping::{self, DampingTreatment};
 use super::neighbours::{NeighbourList, SECOND};
-use crate::config::resolve::PairCoefficients;
 use crate::config::Params;
 use crate::geometry::{DrumMesh, FacetHit, Feature, MAX_WALL_HITS};
-use crate::model::state::{permuted, PairHistory, WallContacts, MAX_WALL_CONTACTS};
+use crate::model::state::{permuted, PairHistory, Particles, WallContacts, MAX_WALL_CONTACTS};
 use crate::model::{State, Vec3};
 use nalgebra::Rotation3;
 use rayon::prelude::*;
 use std::time::Instant;
 
-/// A pair's contribution: force on i (j gets the opposite) and n x f_t, from
-/// which the torques -r_i (n x f_t) on i and -r_j (n x f_t) on j follow.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct PairForce {
-    pub force: Vec3,
-    pub n_cross_ft: Vec3,
-}
-
-/// What one contact evaluation yields.
-#[derive(Debug, Clone, Copy, Default)]
-struct ContactResult {
-    force: PairForce,
-    /// Tangential spring after this step.
-    spring: Vec3,
-    /// Capillary bridge after this step.
-    bridge: bool,
-    /// This contact's term of the stability sums, times the particle mass [kg].
-    share: f64,
-}
-
-impl ContactResult {
-    /// The contact's history after this evaluation.
-    fn history(&self) -> PairHistory {
-        PairHistory {
-            spring: self.spring,
-            bridge: self.bridge,
-        }
-    }
-}
-
-/// Accumulated wall-clock time per phase of the step [s].
+/// Wall-clock time per pass of the step [s] (one step, or a sum of steps).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct PhaseTimes {
     pub kick_and_drift: f64,
@@ -65,12 +44,45 @@ pub struct PhaseTimes {
     pub gather_and_kick: f64,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum DampingTreatment {
-    /// Exact pair decay plus the per-particle guard (`damping.rs`).
-    Stable,
-    /// The raw coefficients, explicitly: diverges once c dt / m_eff > 2.
-    Explicit,
+impl std::ops::AddAssign for PhaseTimes {
+    fn add_assign(&mut self, o: Self) {
+        self.kick_and_drift += o.kick_and_drift;
+        self.neighbours += o.neighbours;
+        self.pair_forces += o.pair_forces;
+        self.walls_and_sums += o.walls_and_sums;
+        self.rescale_and_commit += o.rescale_and_commit;
+        self.gather_and_kick += o.gather_and_kick;
+    }
+}
+
+/// What one step did (not state: nothing here is read by the next step).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StepReport {
+    pub times: PhaseTimes,
+    /// The neighbour list was rebuilt this step.
+    pub rebuilt: bool,
+    /// A capillary bridge formed or broke this step.
+    pub bridges_changed: bool,
+    /// The stability guard scaled at least one contact this step.
+    pub guard_acted: bool,
+}
+
+/// Running totals of step reports (for `drum bench` and the run log).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StepTotals {
+    pub steps: u64,
+    pub times: PhaseTimes,
+    pub rebuilds: u64,
+    pub guarded_steps: u64,
+}
+
+impl StepTotals {
+    pub fn add(&mut self, r: &StepReport) {
+        self.steps += 1;
+        self.times += r.times;
+        self.rebuilds += r.rebuilt as u64;
+        self.guarded_steps += r.guard_acted as u64;
+    }
 }
 
 /// Minimum particle count per parallel task; large enough that scheduling
@@ -78,28 +90,42 @@ pub enum DampingTreatment {
 const MIN_TASK: usize = 128;
 
 /// Length of the fixed chunks a particle pass is cut into: a few per thread,
-/// so that rayon schedules a handful of large tasks per pass.
+/// so that rayon schedules a handful of large tasks per pass. The chunks set
+/// which particles a task handles, never the order of any sum.
 fn chunk_len(n: usize) -> usize {
     n.div_ceil(16 * rayon::current_num_threads()).max(MIN_TASK)
 }
 
-#[derive(Clone)]
-pub struct Engine {
-    pub params: Params,
-    pub mesh: DrumMesh,
-    pub neighbours: NeighbourList,
+const EMPTY_HIT: FacetHit = FacetHit {
+    facet: 0,
+    overlap: 0.0,
+    normal: Vec3::new(0.0, 0.0, 0.0),
+    point: Vec3::new(0.0, 0.0, 0.0),
+    feature: Feature::Face,
+};
+
+/// Per-step buffers, rebuilt or overwritten every step; never state.
+#[derive(Debug, Clone, Default)]
+pub struct Workspace {
+    /// Force of each candidate pair (pass 3; rescaled in pass 5).
     pair_force: Vec<PairForce>,
-    /// Pair history after this step (committed in pass 3).
+    /// Pair history after this step (committed in pass 5).
     pair_next: Vec<PairHistory>,
+    /// Each pair's stability share (pass 3).
     pair_share: Vec<f64>,
-    /// Per-particle stability sums s_i (`damping.rs`).
+    /// Per-particle stability sums s_i (pass 4).
     stability_sum: Vec<f64>,
-    /// Facet contacts found in pass 2 (valid up to `wall_hit_count`).
+    /// Facet contacts found in pass 1 (valid up to `wall_hit_count`).
     wall_hits: Vec<[FacetHit; MAX_WALL_CONTACTS]>,
     wall_hit_count: Vec<u8>,
-    /// `state.walls[i].len`, kept compact so that pass 4 skips the many
+    /// `state.walls[i].len`, kept compact so that pass 6 skips the many
     /// particles with no facet contact without touching their history.
     wall_history_count: Vec<u8>,
+}
+
+/// A-priori stability shares and the particles they put at risk.
+#[derive(Debug, Clone, Default)]
+struct GuardTables {
     /// Stability share of one facet contact per class [kg].
     wall_share: Vec<f64>,
     /// Largest stability share of a particle pair per class pair [kg].
@@ -111,90 +137,150 @@ pub struct Engine {
     /// only these need their exact sum each step.
     at_risk: Vec<bool>,
     /// Whether any particle is at risk; when none is, the stability sums and
-    /// the rescale pass are skipped and the pass-1 history is final.
+    /// the rescale pass are skipped and the pass-3 history is final.
     any_at_risk: bool,
+}
+
+#[derive(Clone)]
+pub struct Engine {
+    pub params: Params,
+    /// The contact laws of every kind of contact (`contact.rs`).
+    pub model: ContactModel,
+    pub mesh: DrumMesh,
+    /// Candidate pairs: a cache, rebuilt when particles moved half the skin.
+    pub neighbours: NeighbourList,
     /// Gravitational acceleration [m/s^2]; (0, -g, 0) from the config.
     pub gravity: Vec3,
-    /// Wall-clock seconds spent in each phase (for `drum bench`; not state).
-    pub timings: PhaseTimes,
-    /// Whether the last step formed or broke a capillary bridge.
-    pub bridges_changed: bool,
     /// How dashpot coefficients enter the step; `Stable` unless a test wants
     /// to show what the plain explicit update does.
     pub damping_treatment: DampingTreatment,
-    n_classes: usize,
+    guard: GuardTables,
+    work: Workspace,
 }
 
-/// Kinematics of one contact point: unit normal (towards particle i), overlap,
-/// relative velocity of i with respect to the other body at the contact.
-struct ContactPoint {
-    n: Vec3,
-    gap: f64,
-    v_rel: Vec3,
+/// The force of pair (i, j) of storage particles, from the particle arrays.
+/// Every operation is exactly antisymmetric under swapping i and j, so the
+/// result does not depend on storage order; only the stored spring's sign
+/// does, which `State::active_contacts_by_id` and `rebuild_neighbours` account for.
+#[inline(always)]
+fn pair_at(
+    model: &ContactModel,
+    p: &Particles,
+    i: usize,
+    j: usize,
+    hist: &PairHistory,
+    scale: f64,
+    treatment: DampingTreatment,
+) -> super::contact::ContactResult {
+    let d = p.position[i] - p.position[j];
+    let rsum = p.radius[i] + p.radius[j];
+    let dist2 = d.norm_squared();
+    if dist2 >= rsum * rsum && !hist.bridge {
+        return Default::default();
+    }
+    let dist = dist2.sqrt();
+    let n = d / dist;
+    let cp = ContactPoint {
+        n,
+        gap: dist - rsum,
+        v_rel: p.velocity[i]
+            - p.velocity[j]
+            - (p.angular_velocity[i] * p.radius[i] + p.angular_velocity[j] * p.radius[j]).cross(&n),
+    };
+    let (a, b) = (p.class[i], p.class[j]);
+    let kind = model.kind(a, b);
+    let wet = match &model.wet {
+        Some(w) if p.wet[i] && p.wet[j] => Some(&w[kind]),
+        _ => None,
+    };
+    evaluate(
+        &model.pairs[kind],
+        wet,
+        &cp,
+        *hist,
+        model.dt,
+        scale,
+        treatment,
+    )
 }
 
 impl Engine {
     pub fn new(params: Params, n_particles: usize) -> Self {
+        let model = ContactModel::new(&params);
         let mesh = DrumMesh::new(params.drum.radius, params.drum.length, params.drum.sides);
-        let nc = params.n_classes();
         let cell = params.d_min + params.skin;
         let half = Vec3::new(
             params.drum.radius + params.d_max,
             params.drum.radius + params.d_max,
             0.5 * params.drum.length + params.d_max,
         );
-        let bridge_reach = match &params.liquid {
-            Some(l) => l.rupture_distances.clone(),
-            None => vec![0.0; nc * nc],
-        };
-        let neighbours = NeighbourList::new(half, cell, params.skin, bridge_reach);
-        let wall_share = params
-            .walls
-            .iter()
-            .map(|c| {
-                let (c_n, c_t) = pair_damping(c, -1.0, true);
-                damping::stability_share(c_n, c_t, c.k_n, c.k_t, params.dt)
-            })
-            .collect();
-        let share_with = |extra: &dyn Fn(usize) -> f64| -> Vec<f64> {
-            params
+        let neighbours = NeighbourList::new(half, cell, params.skin, model.reach());
+        let dt = params.dt;
+        let pair_share_max: Vec<f64> = model.pairs.iter().map(|l| l.max_share(0.0, dt)).collect();
+        let pair_share_max_wet = match &model.wet {
+            Some(_) => model
                 .pairs
                 .iter()
-                .enumerate()
-                .map(|(k, c)| {
-                    let c_n =
-                        damping::exact_decay_coefficient(c.gamma_n + extra(k), c.m_eff, params.dt);
-                    damping::stability_share(c_n, c.gamma_t_eff, c.k_n, c.k_t, params.dt)
-                })
-                .collect()
-        };
-        let pair_share_max = share_with(&|_| 0.0);
-        let pair_share_max_wet = match &params.liquid {
-            Some(l) => share_with(&|k| l.lubrication_max[k]),
+                .zip(model.lubrication_max())
+                .map(|(l, lub)| l.max_share(lub, dt))
+                .collect(),
             None => pair_share_max.clone(),
         };
-        Engine {
+        let guard = GuardTables {
+            wall_share: model.walls.iter().map(|l| l.max_share(0.0, dt)).collect(),
             pair_share_max,
             pair_share_max_wet,
             at_risk: Vec::new(),
             any_at_risk: false,
-            gravity: Vec3::new(0.0, -params.drum.gravity, 0.0),
-            damping_treatment: DampingTreatment::Stable,
-            timings: PhaseTimes::default(),
-            bridges_changed: false,
-            n_classes: nc,
-            params,
-            mesh,
-            neighbours,
-            pair_force: Vec::new(),
-            pair_next: Vec::new(),
-            pair_share: Vec::new(),
+        };
+        let work = Workspace {
             stability_sum: vec![0.0; n_particles],
             wall_hits: vec![[EMPTY_HIT; MAX_WALL_CONTACTS]; n_particles],
             wall_hit_count: vec![0; n_particles],
             wall_history_count: vec![0; n_particles],
-            wall_share,
+            ..Default::default()
+        };
+        Engine {
+            gravity: Vec3::new(0.0, -params.drum.gravity, 0.0),
+            damping_treatment: DampingTreatment::Stable,
+            params,
+            model,
+            mesh,
+            neighbours,
+            guard,
+            work,
         }
+    }
+
+    /// Advances the state by one time step (the passes of the module doc).
+    pub fn step(&mut self, state: &mut State) -> StepReport {
+        let mut report = StepReport::default();
+        let mut clock = Instant::now();
+        let lap = |clock: &mut Instant| {
+            let now = Instant::now();
+            let t = (now - *clock).as_secs_f64();
+            *clock = now;
+            t
+        };
+        state.step += 1;
+        let moved_far = self.kick_drift_and_find_walls(state);
+        report.times.kick_and_drift = lap(&mut clock);
+        if moved_far {
+            self.rebuild_neighbours(state);
+            report.rebuilt = true;
+        }
+        report.times.neighbours = lap(&mut clock);
+        self.pair_forces(state);
+        report.times.pair_forces = lap(&mut clock);
+        let exceeded = self.stability_sums(state);
+        report.times.walls_and_sums = lap(&mut clock);
+        report.bridges_changed = self.bridges_changed(state);
+        report.guard_acted = exceeded;
+        self.guard_and_commit(state, exceeded);
+        report.times.rescale_and_commit = lap(&mut clock);
+        self.gather_walls_and_kick(state, true);
+        report.times.gather_and_kick = lap(&mut clock);
+        report
     }
 
     /// Forces at the current state without advancing time, so that
@@ -204,13 +290,92 @@ impl Engine {
         let history = state.contacts.history.clone();
         let walls = state.walls.clone();
         self.detect_walls(state);
-        self.compute_forces(state, false);
+        self.pair_forces(state);
+        let exceeded = self.stability_sums(state);
+        self.guard_and_commit(state, exceeded);
+        self.gather_walls_and_kick(state, false);
         state.contacts.history = history;
         state.walls = walls;
     }
 
-    /// Re-sorts the particles in storage by cell, rebuilds the candidate
-    /// pairs and carries the active pair history over by particle ids.
+    /// Forgets the neighbour list, so that the next step rebuilds it (and
+    /// re-sorts the storage) as a freshly resumed run would.
+    pub fn invalidate_neighbours(&mut self) {
+        self.neighbours.reference.clear();
+    }
+
+    fn wall_frame(&self, state: &State) -> (Rotation3<f64>, f64) {
+        let angle = state.drum_angle(self.params.drum.omega, self.params.dt);
+        (
+            Rotation3::from_axis_angle(&Vec3::z_axis(), angle),
+            state.drum_omega(self.params.drum.omega),
+        )
+    }
+
+    /// Pass 1: first half kick and drift of every particle, its facet
+    /// contacts at the new position, and whether any particle moved more
+    /// than half the skin since the last neighbour build.
+    fn kick_drift_and_find_walls(&mut self, state: &mut State) -> bool {
+        let dt = self.params.dt;
+        let half = 0.5 * dt;
+        let to_drum = self.wall_frame(state).0.inverse();
+        let mesh = &self.mesh;
+        let reference = &self.neighbours.reference;
+        let have_reference = reference.len() == state.particles.len();
+        let limit = self.neighbours.rebuild_displacement_squared();
+        let n = state.particles.len();
+        let work = &mut self.work;
+        work.wall_hits.resize(n, [EMPTY_HIT; MAX_WALL_CONTACTS]);
+        work.wall_hit_count.resize(n, 0);
+        let p = &mut state.particles;
+        let radius = &p.radius;
+        let chunk = chunk_len(n);
+        p.position
+            .par_chunks_mut(chunk)
+            .zip(p.velocity.par_chunks_mut(chunk))
+            .zip(p.angular_velocity.par_chunks_mut(chunk))
+            .zip(work.wall_hits.par_chunks_mut(chunk))
+            .zip(work.wall_hit_count.par_chunks_mut(chunk))
+            .enumerate()
+            .map(|(c, ((((xs, vs), ws), hits), counts))| {
+                let mut far = !have_reference;
+                for (local, x) in xs.iter_mut().enumerate() {
+                    let i = c * chunk + local;
+                    let (v, w) = (&mut vs[local], &mut ws[local]);
+                    *v += p.force[i] * (half / p.mass[i]);
+                    *w += p.torque[i] * (half / p.inertia[i]);
+                    *x += *v * dt;
+                    counts[local] = mesh.contacts(to_drum * *x, radius[i], &mut hits[local]) as u8;
+                    far |= have_reference && (*x - reference[i]).norm_squared() > limit;
+                }
+                far
+            })
+            .reduce(|| false, |a, b| a || b)
+    }
+
+    /// Finds every particle's facet contacts at the current positions (pass 1
+    /// does this during a step).
+    fn detect_walls(&mut self, state: &State) {
+        let to_drum = self.wall_frame(state).0.inverse();
+        let p = &state.particles;
+        let n = p.len();
+        let work = &mut self.work;
+        work.wall_hits.resize(n, [EMPTY_HIT; MAX_WALL_CONTACTS]);
+        work.wall_hit_count.resize(n, 0);
+        let mesh = &self.mesh;
+        work.wall_hits
+            .par_iter_mut()
+            .with_min_len(MIN_TASK)
+            .zip(work.wall_hit_count.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (hits, count))| {
+                *count = mesh.contacts(to_drum * p.position[i], p.radius[i], hits) as u8;
+            });
+    }
+
+    /// Pass 2: re-sorts the particles in storage by cell, rebuilds the
+    /// candidate pairs and carries the active pair history over by particle
+    /// ids; marks the particles whose stability sum could exceed the limit.
     pub fn rebuild_neighbours(&mut self, state: &mut State) {
         let active = state.active_contacts_by_id();
         let perm = self
@@ -218,18 +383,14 @@ impl Engine {
             .spatial_order(&state.particles.position, &state.particles.id);
         state.particles.permute(&perm);
         state.walls = permuted(&state.walls, &perm);
-        // The drift pass's facet contacts are found again in the new order
-        // (cheaper than moving them: most particles have none).
+        // Pass 1's facet contacts are found again in the new order (cheaper
+        // than moving them: most particles have none).
         self.detect_walls(state);
         let p = &state.particles;
-        let pairs = self.neighbours.rebuild(
-            &p.position,
-            &p.radius,
-            &p.class,
-            &p.id,
-            &p.wet,
-            self.n_classes,
-        );
+        let nc = self.model.n_classes;
+        let pairs = self
+            .neighbours
+            .rebuild(&p.position, &p.radius, &p.class, &p.id, &p.wet, nc);
         let carried = |&[i, j]: &[u32; 2]| -> Option<PairHistory> {
             let (a, b) = (p.id[i as usize], p.id[j as usize]);
             let at = active
@@ -252,13 +413,13 @@ impl Engine {
             "an active contact fell out of the neighbour list"
         );
         let index = &self.neighbours.index;
-        let nc = self.n_classes;
+        let guard = &mut self.guard;
         let (wall_share, share_max, share_max_wet) = (
-            &self.wall_share,
-            &self.pair_share_max,
-            &self.pair_share_max_wet,
+            &guard.wall_share,
+            &guard.pair_share_max,
+            &guard.pair_share_max_wet,
         );
-        self.at_risk = (0..p.len())
+        guard.at_risk = (0..p.len())
             .into_par_iter()
             .with_min_len(256)
             .map(|i| {
@@ -277,320 +438,153 @@ impl Engine {
                 bound / p.mass[i] > damping::STABILITY_LIMIT
             })
             .collect();
-        self.any_at_risk = self.at_risk.iter().any(|&r| r);
-        if !self.any_at_risk {
-            self.stability_sum.iter_mut().for_each(|s| *s = 0.0);
+        guard.any_at_risk = guard.at_risk.iter().any(|&r| r);
+        if !guard.any_at_risk {
+            self.work.stability_sum.iter_mut().for_each(|s| *s = 0.0);
         }
         state.contacts.pairs = pairs;
         state.contacts.history = history;
-        self.wall_history_count = state.walls.iter().map(|w| w.len).collect();
+        self.work.wall_history_count = state.walls.iter().map(|w| w.len).collect();
     }
 
-    /// Elastic energy stored in normal and tangential springs of particle
-    /// pairs and facet contacts [J] (for energy-conservation checks).
-    pub fn elastic_energy(&self, state: &State) -> f64 {
+    /// Pass 3: every candidate pair's force with unscaled coefficients, each
+    /// into its own slot, with its next history and stability share.
+    fn pair_forces(&mut self, state: &State) {
+        let model = &self.model;
+        let treatment = self.damping_treatment;
         let p = &state.particles;
-        let nc = self.n_classes;
-        let mut e = 0.0;
-        for (k, &[i, j]) in state.contacts.pairs.iter().enumerate() {
-            let (i, j) = (i as usize, j as usize);
-            let c = &self.params.pairs[p.class[i] as usize * nc + p.class[j] as usize];
-            let overlap = p.radius[i] + p.radius[j] - (p.position[i] - p.position[j]).norm();
-            if overlap > 0.0 {
-                e += 0.5 * c.k_n * overlap * overlap;
-            }
-            e += 0.5 * c.k_t * state.contacts.history[k].spring.norm_squared();
-        }
-        let (rot, _) = self.wall_frame(state);
-        for i in 0..p.len() {
-            let c = &self.params.walls[p.class[i] as usize];
-            let mut hits = [EMPTY_HIT; MAX_WALL_HITS];
-            let nh = self
-                .mesh
-                .contacts(rot.inverse() * p.position[i], p.radius[i], &mut hits);
-            for h in &hits[..nh] {
-                e += 0.5 * c.k_n * h.overlap * h.overlap;
-            }
-            for k in 0..state.walls[i].len as usize {
-                e += 0.5 * c.k_t * state.walls[i].spring[k].norm_squared();
-            }
-        }
-        e
-    }
-
-    /// The normal force of candidate pair `k` split by law, as the last step
-    /// applied it, given the pair's history before that step (`drum pair`).
-    ///
-    /// The step evaluated forces at the half-step velocities; they are
-    /// recovered from the stored end-of-step velocities as v - f dt / (2 m),
-    /// which is exact for driven (immovable) particles and within rounding
-    /// otherwise.
-    pub fn explain_pair(&self, state: &State, k: usize, before: PairHistory) -> NormalParts {
-        let p = &state.particles;
-        let [i, j] = state.contacts.pairs[k];
-        let (i, j) = (i as usize, j as usize);
-        let half = 0.5 * self.params.dt;
-        let v = |a: usize| p.velocity[a] - p.force[a] * (half / p.mass[a]);
-        let w = |a: usize| p.angular_velocity[a] - p.torque[a] * (half / p.inertia[a]);
-        let d = p.position[i] - p.position[j];
-        let dist = d.norm();
-        let n = d / dist;
-        let cp = ContactPoint {
-            n,
-            gap: dist - p.radius[i] - p.radius[j],
-            v_rel: v(i) - v(j) - (w(i) * p.radius[i] + w(j) * p.radius[j]).cross(&n),
-        };
-        let nc = self.n_classes;
-        let kind = p.class[i] as usize * nc + p.class[j] as usize;
-        let wet = match &self.params.liquid {
-            Some(l) if p.wet[i] && p.wet[j] => Some(&l.wet_pairs[kind]),
-            _ => None,
-        };
-        let stable = self.damping_treatment == DampingTreatment::Stable;
-        let scale = if stable {
-            damping::guard_scale(self.stability_sum[i], self.stability_sum[j])
-        } else {
-            1.0
-        };
-        let c = &self.params.pairs[kind];
-        normal_parts(c, wet, &cp, before, self.params.dt, scale, stable).0
-    }
-
-    /// Forgets the neighbour list, so that the next step rebuilds it (and
-    /// re-sorts the storage) as a freshly resumed run would.
-    pub fn invalidate_neighbours(&mut self) {
-        self.neighbours.reference.clear();
-    }
-
-    /// Advances the state by one time step.
-    pub fn step(&mut self, state: &mut State) {
-        let dt = self.params.dt;
-        let half = 0.5 * dt;
-        let clock = Instant::now();
-        state.step += 1;
-        // One pass per particle: first half kick, drift, the facets it now
-        // touches (drum frame of the new step), and whether it moved far
-        // enough to need a neighbour rebuild.
-        let to_drum = self.wall_frame(state).0.inverse();
-        let mesh = &self.mesh;
-        let reference = &self.neighbours.reference;
-        let have_reference = reference.len() == state.particles.len();
-        let limit = self.neighbours.rebuild_displacement_squared();
-        let n = state.particles.len();
-        self.wall_hits.resize(n, [EMPTY_HIT; MAX_WALL_CONTACTS]);
-        self.wall_hit_count.resize(n, 0);
-        let p = &mut state.particles;
-        let radius = &p.radius;
-        let chunk = chunk_len(n);
-        let moved_far = p
-            .position
-            .par_chunks_mut(chunk)
-            .zip(p.velocity.par_chunks_mut(chunk))
-            .zip(p.angular_velocity.par_chunks_mut(chunk))
-            .zip(self.wall_hits.par_chunks_mut(chunk))
-            .zip(self.wall_hit_count.par_chunks_mut(chunk))
-            .enumerate()
-            .map(|(c, ((((xs, vs), ws), hits), counts))| {
-                let mut far = !have_reference;
-                for (local, x) in xs.iter_mut().enumerate() {
-                    let i = c * chunk + local;
-                    let (v, w) = (&mut vs[local], &mut ws[local]);
-                    *v += p.force[i] * (half / p.mass[i]);
-                    *w += p.torque[i] * (half / p.inertia[i]);
-                    *x += *v * dt;
-                    counts[local] = mesh.contacts(to_drum * *x, radius[i], &mut hits[local]) as u8;
-                    far |= have_reference && (*x - reference[i]).norm_squared() > limit;
-                }
-                far
-            })
-            .reduce(|| false, |a, b| a || b);
-        self.timings.kick_and_drift += clock.elapsed().as_secs_f64();
-        let clock = Instant::now();
-        if moved_far {
-            self.rebuild_neighbours(state);
-        }
-        self.timings.neighbours += clock.elapsed().as_secs_f64();
-        self.compute_forces(state, true);
-    }
-
-    /// Finds every particle's facet contacts at the current positions (the
-    /// drift pass does this during a step).
-    fn detect_walls(&mut self, state: &State) {
-        let to_drum = self.wall_frame(state).0.inverse();
-        let p = &state.particles;
-        let n = p.len();
-        self.wall_hits.resize(n, [EMPTY_HIT; MAX_WALL_CONTACTS]);
-        self.wall_hit_count.resize(n, 0);
-        let mesh = &self.mesh;
-        self.wall_hits
-            .par_iter_mut()
-            .with_min_len(MIN_TASK)
-            .zip(self.wall_hit_count.par_iter_mut())
-            .enumerate()
-            .for_each(|(i, (hits, count))| {
-                *count = mesh.contacts(to_drum * p.position[i], p.radius[i], hits) as u8;
-            });
-    }
-
-    fn wall_frame(&self, state: &State) -> (Rotation3<f64>, f64) {
-        let angle = state.drum_angle(self.params.drum.omega, self.params.dt);
-        (
-            Rotation3::from_axis_angle(&Vec3::z_axis(), angle),
-            state.drum_omega(self.params.drum.omega),
-        )
-    }
-
-    /// Computes forces and torques at the current positions and (half-step)
-    /// velocities; with `kick`, finishes the step with the second half kick.
-    ///
-    /// Pass 1 computes every pair's force into its buffer slot (history read,
-    /// not written); pass 2 finds each particle's facet contacts and its
-    /// stability sum s_i (`damping.rs`); pass 3 recomputes the few pairs whose
-    /// s_i or s_j exceeds the limit with scaled coefficients and commits the
-    /// pair history; pass 4 gathers per particle and kicks.
-    fn compute_forces(&mut self, state: &mut State, kick: bool) {
-        let dt = self.params.dt;
-        let nc = self.n_classes;
-        let (rot, wall_omega) = self.wall_frame(state);
-        let stable = self.damping_treatment == DampingTreatment::Stable;
-        let State {
-            particles: p,
-            contacts,
-            walls,
-            ..
-        } = state;
-        let pairs_coeff = &self.params.pairs;
-        let walls_coeff = &self.params.walls;
-        let pos = &p.position;
-        let vel = &p.velocity;
-        let ang = &p.angular_velocity;
-        let radius = &p.radius;
-        let class = &p.class;
-        let mass = &p.mass;
-        let wet = &p.wet;
-        let wet_pairs = self.params.liquid.as_ref().map(|l| l.wet_pairs.as_slice());
-        let n = p.position.len();
-
-        // The force on storage particle i of pair (i, j). Every operation is
-        // exactly antisymmetric under swapping i and j, so the result does not
-        // depend on storage order; only the stored spring's sign does, which
-        // `State::active_contacts_by_id` and `rebuild_neighbours` account for.
-        let pair_at = |i: usize, j: usize, hist: &PairHistory, scale: f64| -> ContactResult {
-            let d = pos[i] - pos[j];
-            let rsum = radius[i] + radius[j];
-            let dist2 = d.norm_squared();
-            if dist2 >= rsum * rsum && !hist.bridge {
-                return ContactResult::default();
-            }
-            let dist = dist2.sqrt();
-            let n = d / dist;
-            let cp = ContactPoint {
-                n,
-                gap: dist - rsum,
-                v_rel: vel[i] - vel[j] - (ang[i] * radius[i] + ang[j] * radius[j]).cross(&n),
-            };
-            let kind = class[i] as usize * nc + class[j] as usize;
-            let wet_pair = match wet_pairs {
-                Some(w) if wet[i] && wet[j] => Some(&w[kind]),
-                _ => None,
-            };
-            contact_force(&pairs_coeff[kind], wet_pair, &cp, *hist, dt, scale, stable)
-        };
-        let clock = Instant::now();
-        // Pass 1: pair forces, unscaled.
+        let contacts = &state.contacts;
+        let work = &mut self.work;
         let np = contacts.pairs.len();
-        self.pair_force.resize(np, PairForce::default());
-        self.pair_next.resize(np, PairHistory::default());
-        self.pair_share.resize(np, 0.0);
+        work.pair_force.resize(np, PairForce::default());
+        work.pair_next.resize(np, PairHistory::default());
+        work.pair_share.resize(np, 0.0);
         contacts
             .pairs
             .par_iter()
             .with_min_len(4 * MIN_TASK)
             .zip(contacts.history.par_iter())
-            .zip(self.pair_force.par_iter_mut())
-            .zip(self.pair_next.par_iter_mut())
-            .zip(self.pair_share.par_iter_mut())
-            .for_each(|((((&[i, j], hist), force), spring), share)| {
-                let r = pair_at(i as usize, j as usize, hist, 1.0);
+            .zip(work.pair_force.par_iter_mut())
+            .zip(work.pair_next.par_iter_mut())
+            .zip(work.pair_share.par_iter_mut())
+            .for_each(|((((&[i, j], hist), force), next), share)| {
+                let r = pair_at(model, p, i as usize, j as usize, hist, 1.0, treatment);
                 *force = r.force;
-                *spring = r.history();
+                *next = r.history();
                 *share = r.share;
             });
-        let t1 = Instant::now();
-        // Pass 2: stability sums of the particles at risk (facet contacts
-        // were found in the drift pass or by `detect_walls`).
-        self.stability_sum.resize(n, 0.0);
-        let index = &self.neighbours.index;
-        // Whether any sum exceeds the limit, so that some contact is rescaled.
-        let mut exceeded = false;
-        if stable && self.any_at_risk {
-            let shares = &self.pair_share;
-            let wall_share = &self.wall_share;
-            let at_risk = &self.at_risk;
-            let counts = &self.wall_hit_count;
-            exceeded = self
-                .stability_sum
-                .par_iter_mut()
-                .with_min_len(MIN_TASK)
-                .enumerate()
-                .map(|(i, s)| {
-                    *s = if at_risk[i] {
-                        let mut sum = counts[i] as f64 * wall_share[class[i] as usize];
-                        for &e in
-                            &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize]
-                        {
-                            sum += shares[(e & !SECOND) as usize];
-                        }
-                        sum / mass[i]
-                    } else {
-                        0.0
-                    };
-                    *s > damping::STABILITY_LIMIT
-                })
-                .reduce(|| false, |a, b| a || b);
+    }
+
+    /// Pass 4: the stability sums s_i of the particles at risk (facet
+    /// contacts were found in pass 1 or by `detect_walls`); whether any
+    /// exceeds the limit, so that some contact is rescaled in pass 5.
+    fn stability_sums(&mut self, state: &State) -> bool {
+        let p = &state.particles;
+        let n = p.len();
+        let work = &mut self.work;
+        work.stability_sum.resize(n, 0.0);
+        if self.damping_treatment != DampingTreatment::Stable || !self.guard.any_at_risk {
+            return false;
         }
-        let t2 = Instant::now();
-        self.bridges_changed = wet_pairs.is_some()
+        let index = &self.neighbours.index;
+        let shares = &work.pair_share;
+        let wall_share = &self.guard.wall_share;
+        let at_risk = &self.guard.at_risk;
+        let counts = &work.wall_hit_count;
+        work.stability_sum
+            .par_iter_mut()
+            .with_min_len(MIN_TASK)
+            .enumerate()
+            .map(|(i, s)| {
+                *s = if at_risk[i] {
+                    let mut sum = counts[i] as f64 * wall_share[p.class[i] as usize];
+                    for &e in
+                        &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize]
+                    {
+                        sum += shares[(e & !SECOND) as usize];
+                    }
+                    sum / p.mass[i]
+                } else {
+                    0.0
+                };
+                *s > damping::STABILITY_LIMIT
+            })
+            .reduce(|| false, |a, b| a || b)
+    }
+
+    /// Whether any bridge formed or broke in pass 3 (before pass 5 commits).
+    fn bridges_changed(&self, state: &State) -> bool {
+        self.model.wet.is_some()
             && self
+                .work
                 .pair_next
                 .par_iter()
                 .with_min_len(4 * MIN_TASK)
-                .zip(contacts.history.par_iter())
-                .any(|(next, before)| next.bridge != before.bridge);
-        if exceeded {
-            // Pass 3: rescale where the stability sum exceeds its limit; commit history.
-            let sums = &self.stability_sum;
-            contacts
-                .pairs
-                .par_iter()
-                .with_min_len(4 * MIN_TASK)
-                .zip(contacts.history.par_iter_mut())
-                .zip(self.pair_force.par_iter_mut())
-                .zip(self.pair_next.par_iter())
-                .for_each(|(((&[i, j], hist), force), spring)| {
-                    let (i, j) = (i as usize, j as usize);
-                    let scale = damping::guard_scale(sums[i], sums[j]);
-                    if scale < 1.0 {
-                        let r = pair_at(i, j, hist, scale);
-                        *force = r.force;
-                        *hist = r.history();
-                    } else {
-                        *hist = *spring;
-                    }
-                });
-        } else {
-            // No coefficient is scaled: pass 1's history is final.
-            std::mem::swap(&mut contacts.history, &mut self.pair_next);
+                .zip(state.contacts.history.par_iter())
+                .any(|(next, before)| next.bridge != before.bridge)
+    }
+
+    /// Pass 5: where a stability sum exceeds its limit, the pair is
+    /// recomputed with scaled coefficients; the pair history is committed.
+    fn guard_and_commit(&mut self, state: &mut State, exceeded: bool) {
+        let State {
+            particles: p,
+            contacts,
+            ..
+        } = state;
+        let work = &mut self.work;
+        if !exceeded {
+            // No coefficient is scaled: pass 3's history is final.
+            std::mem::swap(&mut contacts.history, &mut work.pair_next);
+            return;
         }
-        let t3 = Instant::now();
-        // Pass 4: gather, facet forces, second half kick.
-        let sums = &self.stability_sum;
-        let buffer = &self.pair_force;
-        let wall_hits = &self.wall_hits;
-        let wall_hit_count = &self.wall_hit_count;
+        let model = &self.model;
+        let treatment = self.damping_treatment;
+        let sums = &work.stability_sum;
+        contacts
+            .pairs
+            .par_iter()
+            .with_min_len(4 * MIN_TASK)
+            .zip(contacts.history.par_iter_mut())
+            .zip(work.pair_force.par_iter_mut())
+            .zip(work.pair_next.par_iter())
+            .for_each(|(((&[i, j], hist), force), next)| {
+                let (i, j) = (i as usize, j as usize);
+                let scale = damping::guard_scale(sums[i], sums[j]);
+                if scale < 1.0 {
+                    let r = pair_at(model, p, i, j, hist, scale, treatment);
+                    *force = r.force;
+                    *hist = r.history();
+                } else {
+                    *hist = *next;
+                }
+            });
+    }
+
+    /// Pass 6: per particle, gravity plus its pairs' forces in pair order,
+    /// its facet contacts (history updated), and with `kick` the second half
+    /// kick of velocity-Verlet.
+    fn gather_walls_and_kick(&mut self, state: &mut State, kick: bool) {
+        let dt = self.params.dt;
+        let (rot, wall_omega) = self.wall_frame(state);
+        let stable = self.damping_treatment == DampingTreatment::Stable;
+        let treatment = self.damping_treatment;
+        let State {
+            particles: p,
+            walls,
+            ..
+        } = state;
+        let n = p.position.len();
+        let index = &self.neighbours.index;
+        let work = &mut self.work;
+        let sums = &work.stability_sum;
+        let buffer = &work.pair_force;
+        let wall_hits = &work.wall_hits;
+        let wall_hit_count = &work.wall_hit_count;
+        let wall_laws = &self.model.walls;
         let gravity = self.gravity;
         let half = 0.5 * dt;
-        let inertia = &p.inertia;
+        let (radius, class, mass, inertia) = (&p.radius, &p.class, &p.mass, &p.inertia);
         let chunk = chunk_len(n);
         p.force
             .par_chunks_mut(chunk)
@@ -598,7 +592,7 @@ impl Engine {
             .zip(p.velocity.par_chunks_mut(chunk))
             .zip(p.angular_velocity.par_chunks_mut(chunk))
             .zip(walls.par_chunks_mut(chunk))
-            .zip(self.wall_history_count.par_chunks_mut(chunk))
+            .zip(work.wall_history_count.par_chunks_mut(chunk))
             .enumerate()
             .for_each(
                 |(c_index, (((((fs, ts), vs), ws), wall_hists), history_counts))| {
@@ -621,7 +615,7 @@ impl Engine {
                         let hit_count = wall_hit_count[i] as usize;
                         if hit_count > 0 || history_counts[local] > 0 {
                             let wall_hist = &mut wall_hists[local];
-                            let c = &walls_coeff[class[i] as usize];
+                            let law = &wall_laws[class[i] as usize];
                             let scale = if stable {
                                 damping::guard_scale(sums[i], 0.0)
                             } else {
@@ -641,7 +635,7 @@ impl Engine {
                                     spring: wall_hist.spring_of(h.facet),
                                     bridge: false,
                                 };
-                                let res = contact_force(c, None, &cp, before, dt, scale, stable);
+                                let res = evaluate(law, None, &cp, before, dt, scale, treatment);
                                 force += res.force.force;
                                 torque -= res.force.n_cross_ft * r;
                                 let slot = next.len as usize;
@@ -661,169 +655,103 @@ impl Engine {
                     }
                 },
             );
-        let t4 = Instant::now();
-        let tm = &mut self.timings;
-        tm.pair_forces += (t1 - clock).as_secs_f64();
-        tm.walls_and_sums += (t2 - t1).as_secs_f64();
-        tm.rescale_and_commit += (t3 - t2).as_secs_f64();
-        tm.gather_and_kick += (t4 - t3).as_secs_f64();
     }
-}
 
-const EMPTY_HIT: FacetHit = FacetHit {
-    facet: 0,
-    overlap: 0.0,
-    normal: Vec3::new(0.0, 0.0, 0.0),
-    point: Vec3::new(0.0, 0.0, 0.0),
-    feature: Feature::Face,
-};
-
-/// Normal and tangential damping of a contact at `gap`: the exact-decay
-/// coefficients when `stable`, else the raw ones.
-#[inline]
-fn pair_damping(c: &PairCoefficients, gap: f64, stable: bool) -> (f64, f64) {
-    if gap >= 0.0 {
-        return (0.0, 0.0);
-    }
-    if !stable {
-        return (c.gamma_n, c.gamma_t);
-    }
-    (c.gamma_n_eff, c.gamma_t_eff)
-}
-
-/// The normal force of one contact split by law, as [`contact_force`]
-/// applies it: positive is repulsive [N].
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct NormalParts {
-    /// Spring-dashpot contact force, clipped at >= 0 (eq. 2).
-    pub contact: f64,
-    /// Capillary bridge force (eqs. 4-7; negative, attractive).
-    pub capillary: f64,
-    /// Lubrication force (eqs. 9-10), as integrated (exact-decay coefficient).
-    pub lubrication: f64,
-    /// Whether the bridge lives after this evaluation.
-    pub bridge: bool,
-}
-
-/// Damping coefficients that [`normal_parts`] applied [N s/m].
-#[derive(Debug, Clone, Copy, Default)]
-struct AppliedDamping {
-    normal: f64,
-    tangential: f64,
-    lubrication: f64,
-}
-
-/// Normal part of one contact point: spring-dashpot contact while
-/// overlapping, and for a wet pair the capillary bridge (eqs. 4-7) and
-/// lubrication (eqs. 9-10) while the bridge lives. `before` is the history
-/// before this step; `scale` multiplies every spring and dashpot coefficient
-/// (the stability guard of `damping.rs`).
-#[inline(always)]
-fn normal_parts(
-    c: &PairCoefficients,
-    wet: Option<&WetPair>,
-    cp: &ContactPoint,
-    before: PairHistory,
-    dt: f64,
-    scale: f64,
-    stable: bool,
-) -> (NormalParts, AppliedDamping) {
-    let touching = cp.gap < 0.0;
-    // Hysteresis: a bridge forms at contact and lives until the gap exceeds d_rupt.
-    let bridge = match wet {
-        Some(w) => touching || (before.bridge && cp.gap <= w.capillary.rupture()),
-        None => false,
-    };
-    let law = SpringDashpot {
-        k_n: c.k_n,
-        gamma_n: c.gamma_n,
-    };
-    let elastic = law.normal(cp.gap).force;
-    let (mut c_n, c_t) = pair_damping(c, cp.gap, stable);
-    let mut c_lub = 0.0;
-    let mut capillary = 0.0;
-    if let (Some(w), true) = (wet, bridge) {
-        capillary = w.capillary.normal(cp.gap).force;
-        let lub = w.lubrication.normal(cp.gap).damping;
-        let gamma_n = if touching { c.gamma_n } else { 0.0 };
-        // Exact decay of the pair's total normal damping, split in proportion.
-        let total = if stable {
-            damping::exact_decay_coefficient(gamma_n + lub, c.m_eff, dt)
-        } else {
-            gamma_n + lub
+    /// Elastic energy stored in normal and tangential springs of particle
+    /// pairs and facet contacts [J] (for energy-conservation checks; linear
+    /// law: 1/2 k delta^2, Hertz: 2/5 f delta).
+    pub fn elastic_energy(&self, state: &State) -> f64 {
+        let p = &state.particles;
+        let m = &self.model;
+        let energy = |law: &super::contact::ContactLaw, overlap: f64, spring: f64| -> f64 {
+            let mut e = 0.0;
+            if overlap > 0.0 {
+                e += match law.elastic {
+                    super::contact::Elastic::Hooke { k_n } => 0.5 * k_n * overlap * overlap,
+                    super::contact::Elastic::Hertz { .. } => {
+                        0.4 * law.elastic.force(-overlap) * overlap
+                    }
+                };
+            }
+            let k_t = match law.tangential {
+                super::contact::Tangential::Linear { k_t, .. } => k_t,
+                super::contact::Tangential::Mindlin { k_factor, .. } => {
+                    k_factor * overlap.max(0.0).sqrt()
+                }
+            };
+            e + 0.5 * k_t * spring
         };
-        if gamma_n + lub > 0.0 {
-            c_n = total * gamma_n / (gamma_n + lub);
-            c_lub = total * lub / (gamma_n + lub);
+        let mut e = 0.0;
+        for (k, &[i, j]) in state.contacts.pairs.iter().enumerate() {
+            let (i, j) = (i as usize, j as usize);
+            let law = &m.pairs[m.kind(p.class[i], p.class[j])];
+            let overlap = p.radius[i] + p.radius[j] - (p.position[i] - p.position[j]).norm();
+            e += energy(
+                law,
+                overlap,
+                state.contacts.history[k].spring.norm_squared(),
+            );
         }
+        let (rot, _) = self.wall_frame(state);
+        for i in 0..p.len() {
+            let law = &m.walls[p.class[i] as usize];
+            let mut hits = [EMPTY_HIT; MAX_WALL_HITS];
+            let nh = self
+                .mesh
+                .contacts(rot.inverse() * p.position[i], p.radius[i], &mut hits);
+            for h in &hits[..nh] {
+                e += energy(law, h.overlap, 0.0);
+            }
+            for k in 0..state.walls[i].len as usize {
+                e += energy(law, 0.0, state.walls[i].spring[k].norm_squared());
+            }
+        }
+        e
     }
-    let applied = AppliedDamping {
-        normal: c_n * scale,
-        tangential: c_t * scale,
-        lubrication: c_lub * scale,
-    };
-    let v_n = cp.n.dot(&cp.v_rel);
-    let contact = if touching {
-        clipped_normal_force(scale * elastic, applied.normal, v_n)
-    } else {
-        0.0
-    };
-    let parts = NormalParts {
-        contact,
-        capillary,
-        lubrication: -applied.lubrication * v_n,
-        bridge,
-    };
-    (parts, applied)
-}
 
-/// One contact point: [`normal_parts`] plus the incremental tangential
-/// spring with Coulomb friction (eq. 3), and the contact's stability share.
-#[inline(always)]
-fn contact_force(
-    c: &PairCoefficients,
-    wet: Option<&WetPair>,
-    cp: &ContactPoint,
-    before: PairHistory,
-    dt: f64,
-    scale: f64,
-    stable: bool,
-) -> ContactResult {
-    let (parts, applied) = normal_parts(c, wet, cp, before, dt, scale, stable);
-    let touching = cp.gap < 0.0;
-    let k_t = c.k_t * scale;
-    let v_n = cp.n.dot(&cp.v_rel);
-    let v_t = cp.v_rel - cp.n * v_n;
-    let mut spring = before.spring;
-    let f_t = if touching {
-        tangential_force(
-            &mut spring,
-            &cp.n,
-            &v_t,
-            dt,
-            k_t,
-            applied.tangential,
-            c.friction * parts.contact,
+    /// The normal force of candidate pair `k` split by slot, as the last step
+    /// applied it, given the pair's history before that step (`drum pair`).
+    ///
+    /// The step evaluated forces at the half-step velocities; they are
+    /// recovered from the stored end-of-step velocities as v - f dt / (2 m),
+    /// which is exact for driven (immovable) particles and within rounding
+    /// otherwise.
+    pub fn explain_pair(&self, state: &State, k: usize, before: PairHistory) -> NormalParts {
+        let p = &state.particles;
+        let [i, j] = state.contacts.pairs[k];
+        let (i, j) = (i as usize, j as usize);
+        let half = 0.5 * self.params.dt;
+        let v = |a: usize| p.velocity[a] - p.force[a] * (half / p.mass[a]);
+        let w = |a: usize| p.angular_velocity[a] - p.torque[a] * (half / p.inertia[a]);
+        let d = p.position[i] - p.position[j];
+        let dist = d.norm();
+        let n = d / dist;
+        let cp = ContactPoint {
+            n,
+            gap: dist - p.radius[i] - p.radius[j],
+            v_rel: v(i) - v(j) - (w(i) * p.radius[i] + w(j) * p.radius[j]).cross(&n),
+        };
+        let m = &self.model;
+        let kind = m.kind(p.class[i], p.class[j]);
+        let wet = match &m.wet {
+            Some(w) if p.wet[i] && p.wet[j] => Some(&w[kind]),
+            _ => None,
+        };
+        let stable = self.damping_treatment == DampingTreatment::Stable;
+        let sums = &self.work.stability_sum;
+        let scale = if stable {
+            damping::guard_scale(sums[i], sums[j])
+        } else {
+            1.0
+        };
+        normal_parts(
+            &m.pairs[kind],
+            wet,
+            &cp,
+            before,
+            self.params.dt,
+            scale,
+            self.damping_treatment,
         )
-    } else {
-        spring = Vec3::zeros();
-        Vec3::zeros()
-    };
-    let f_n = parts.contact + parts.capillary + parts.lubrication;
-    let k_n = if touching { scale * c.k_n } else { 0.0 };
-    ContactResult {
-        force: PairForce {
-            force: cp.n * f_n + f_t,
-            n_cross_ft: cp.n.cross(&f_t),
-        },
-        spring,
-        bridge: parts.bridge,
-        share: damping::stability_share(
-            applied.normal + applied.lubrication,
-            applied.tangential,
-            k_n,
-            k_t,
-            dt,
-        ),
     }
 }

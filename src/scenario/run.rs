@@ -5,7 +5,7 @@ use crate::granule::{self, GranuleEvent};
 use crate::model::hash::state_blake3;
 use crate::model::{Phase, State};
 use crate::observe::{self, surface};
-use crate::physics::Engine;
+use crate::physics::{Engine, StepTotals};
 use crate::scenario::wetting::{self, WettingReport};
 
 #[derive(Debug)]
@@ -27,6 +27,8 @@ pub struct Simulation {
     pub events: Vec<GranuleEvent>,
     /// The run's RNG seed (wetting draws from it).
     pub seed: u64,
+    /// What the steps so far did (times per pass, rebuilds, guarded steps).
+    pub totals: StepTotals,
 }
 
 /// One row of `summary.csv`.
@@ -79,7 +81,20 @@ impl Simulation {
             state,
             events: Vec::new(),
             seed,
+            totals: StepTotals::default(),
         })
+    }
+
+    /// Continues from `state` (a checkpoint's, or a copy of a running
+    /// simulation's): the engine's caches are built on the first step.
+    pub fn from_state(params: Params, state: State, seed: u64) -> Self {
+        Simulation {
+            engine: Engine::new(params, state.particles.len()),
+            state,
+            events: Vec::new(),
+            seed,
+            totals: StepTotals::default(),
+        }
     }
 
     pub fn params(&self) -> &Params {
@@ -93,8 +108,9 @@ impl Simulation {
         while done < n {
             let chunk = (n - done).min(HEALTH_CHECK_EVERY);
             for _ in 0..chunk {
-                self.engine.step(&mut self.state);
-                if self.engine.bridges_changed && self.state.wetting.is_some() {
+                let report = self.engine.step(&mut self.state);
+                self.totals.add(&report);
+                if report.bridges_changed && self.state.wetting.is_some() {
                     self.track_granule();
                 }
             }

@@ -61,8 +61,7 @@ pub fn wet(engine: &mut Engine, state: &mut State, seed: u64) -> WettingReport {
     }
     // Candidate pairs now reach the bridge rupture distance.
     engine.rebuild_neighbours(state);
-    let liquid = engine.params.liquid.as_ref().expect("liquid configured");
-    let nc = engine.params.n_classes();
+    let model = &engine.model;
     let p = &state.particles;
     for (k, &[i, j]) in state.contacts.pairs.iter().enumerate() {
         let (i, j) = (i as usize, j as usize);
@@ -70,11 +69,13 @@ pub fn wet(engine: &mut Engine, state: &mut State, seed: u64) -> WettingReport {
             continue;
         }
         let gap = (p.position[i] - p.position[j]).norm() - p.radius[i] - p.radius[j];
-        let rupture = liquid.wet_pairs[p.class[i] as usize * nc + p.class[j] as usize]
-            .capillary
-            .rupture();
+        let law = model
+            .wet_pair(p.class[i], p.class[j])
+            .expect("liquid configured");
+        // The seed is pre-nucleated: its pairs bridge within d_rupt, as if
+        // they had touched; any other wet pair needs contact.
         let both_seed = p.granule[i] && p.granule[j];
-        if gap < 0.0 || (both_seed && gap <= rupture) {
+        if law.bridge_after(gap, both_seed) {
             state.contacts.history[k].bridge = true;
         }
     }

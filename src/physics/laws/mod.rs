@@ -3,9 +3,18 @@
 //! As in LAMMPS' GRANULAR package, every normal law answers one question through
 //! [`NormalLaw`]: at this gap, what explicit force does it exert along the normal
 //! and what linear damping coefficient does it put on the relative normal
-//! velocity? The engine sums the explicit parts and hands the damping
-//! coefficients to [`crate::physics::damping`], which integrates them stably.
-//! The same laws serve particle pairs and particle-wall contacts.
+//! velocity? `physics::contact` composes the laws into one contact model (its
+//! module doc says how to add a law); `physics::damping` integrates the damping
+//! coefficients stably. The same laws serve particle pairs and particle-wall
+//! contacts.
+//!
+//! | file | law | paper |
+//! |---|---|---|
+//! | `spring_dashpot.rs` | linear spring-dashpot, Coulomb friction | eqs. (2)-(3) |
+//! | `hertz_mindlin.rs` | Hertz normal, Mindlin tangential (LIGGGHTS' default) | (not in the paper) |
+//! | `capillary_richefeu.rs` | Richefeu capillary bridge | eqs. (4)-(7) |
+//! | `capillary_willett.rs`, `capillary_lambert.rs` | YADE's capillary laws | (alternatives) |
+//! | `lubrication.rs` | regularised lubrication | eqs. (9)-(10) |
 
 pub mod capillary_lambert;
 pub mod capillary_richefeu;
@@ -55,13 +64,4 @@ impl NormalLaw for Capillary {
             Capillary::Lambert(l) => l.normal(gap),
         }
     }
-}
-
-/// Everything a wet pair of two given size classes needs.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct WetPair {
-    pub capillary: Capillary,
-    pub lubrication: lubrication::Lubrication,
-    /// Bridge volume V_b [m^3].
-    pub volume: f64,
 }
