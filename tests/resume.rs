@@ -46,6 +46,67 @@ fn damaged_snapshots_are_refused_with_a_message() {
     let params = resolve(&c).unwrap();
     let sim = Simulation::new(params, 1).unwrap();
     let mut snap = Snapshot::from_state(&sim.state);
-    snap.mass.pop();
+    snap.particles.mass.pop();
     assert!(snap.to_state().unwrap_err().contains("particles/mass"));
+}
+
+/// Every per-particle field is listed once (`model::state::per_particle_fields!`);
+/// perturbing any one of them changes `state_blake3`, and a checkpoint written
+/// and read back restores it exactly. A field missing from the hash or the
+/// checkpoint fails here.
+#[test]
+fn every_per_particle_field_reaches_the_hash_and_the_checkpoint() {
+    use drum::io::checkpoint;
+    use drum::model::state::{FieldVisitorMut, ParticleValue};
+
+    struct Perturb {
+        target: Option<&'static str>,
+        names: Vec<&'static str>,
+    }
+    impl FieldVisitorMut for Perturb {
+        fn field<T: ParticleValue>(&mut self, name: &'static str, values: &mut Vec<T>) {
+            self.names.push(name);
+            if self.target == Some(name) {
+                values[7] = values[7].perturbed();
+            }
+        }
+    }
+
+    let mut c = config::preset("quick").unwrap();
+    c.particles.count = 200;
+    c.wetting = None;
+    let params = resolve(&c).unwrap();
+    let sim = Simulation::new(params.clone(), 1).unwrap();
+    let base = state_blake3(&sim.state);
+    let mut all = Perturb {
+        target: None,
+        names: Vec::new(),
+    };
+    sim.state.clone().particles.visit_mut(&mut all);
+    assert!(all.names.len() >= 11, "fields: {:?}", all.names);
+    let dir = std::env::temp_dir().join(format!("drum-fields-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for name in all.names {
+        let mut state = sim.state.clone();
+        state.particles.visit_mut(&mut Perturb {
+            target: Some(name),
+            names: Vec::new(),
+        });
+        let hash = state_blake3(&state);
+        assert_ne!(
+            hash, base,
+            "perturbing particles/{name} left the hash unchanged"
+        );
+        let path = dir.join(format!("{name}.h5"));
+        let ckpt = checkpoint::Checkpoint::new(&state, &params, &c, &[], &[]).unwrap();
+        checkpoint::write(&path, &ckpt).unwrap();
+        let back = checkpoint::read(&path).unwrap();
+        assert!(
+            back.snapshot == ckpt.snapshot,
+            "particles/{name} did not round-trip"
+        );
+        let restored = checkpoint::verified_state(&back).unwrap();
+        assert_eq!(state_blake3(&restored), hash);
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -39,7 +39,7 @@ pub fn run(args: InspectArgs) -> Result<(), Failure> {
     );
     println!(
         "particles: {}  active contacts: {}  facet contacts: {}",
-        s.position.len(),
+        s.particles.len(),
         s.contact_ids.len(),
         s.wall_particle.len()
     );
@@ -51,7 +51,7 @@ pub fn run(args: InspectArgs) -> Result<(), Failure> {
             w.initial_size,
             w.n_plus,
             w.n_minus,
-            s.contact_bridge.iter().filter(|&&b| b != 0).count()
+            s.contact_bridge.iter().filter(|&&b| b).count()
         ),
         None => println!("dry (not wetted)"),
     }

@@ -8,8 +8,11 @@
 use crate::config::{Config, Params};
 use crate::model::hash::state_blake3;
 use crate::model::snapshot::Snapshot;
-use crate::model::state::WetState;
+use crate::model::state::{
+    FieldVisitor, FieldVisitorMut, Flat, ParticleValue, Particles, Scalar, WetState,
+};
 use crate::model::State;
+use crate::model::Vec3;
 use hdf5_metno as hdf5;
 use hdf5_metno::types::VarLenUnicode;
 use std::path::Path;
@@ -56,15 +59,61 @@ impl Checkpoint {
     }
 }
 
-fn flat3(v: &[[f64; 3]]) -> Vec<f64> {
-    v.iter().flat_map(|a| a.iter().copied()).collect()
+/// Writes one per-particle field (or any [`ParticleValue`] column) as a dataset.
+fn put_values<T: ParticleValue>(
+    group: &hdf5::Group,
+    name: &str,
+    values: &[T],
+) -> Result<(), String> {
+    match T::flatten(values) {
+        Flat::F64(v) => put_data(group, name, &v, T::COLUMNS),
+        Flat::U8(v) => put_data(group, name, &v, T::COLUMNS),
+    }
 }
 
-fn unflat3(v: Vec<f64>, name: &str) -> Result<Vec<[f64; 3]>, String> {
-    if !v.len().is_multiple_of(3) {
-        return Err(format!("{name} does not have 3 columns"));
+/// Reads a dataset written by [`put_values`].
+fn get_values<T: ParticleValue>(file: &hdf5::File, name: &str) -> Result<Vec<T>, String> {
+    let flat = match T::SCALAR {
+        Scalar::F64 => Flat::F64(get_data(file, name)?),
+        Scalar::U8 => Flat::U8(get_data(file, name)?),
+    };
+    T::unflatten(flat).ok_or_else(|| {
+        format!(
+            "dataset `{name}` does not hold {} column(s) of valid values",
+            T::COLUMNS
+        )
+    })
+}
+
+/// Writes every per-particle field into `particles/`.
+struct FieldWriter<'a> {
+    group: &'a hdf5::Group,
+    result: Result<(), String>,
+}
+
+impl FieldVisitor for FieldWriter<'_> {
+    fn field<T: ParticleValue>(&mut self, name: &'static str, values: &[T]) {
+        if self.result.is_ok() {
+            self.result = put_values(self.group, name, values);
+        }
     }
-    Ok(v.chunks(3).map(|c| [c[0], c[1], c[2]]).collect())
+}
+
+/// Reads every per-particle field from `particles/`.
+struct FieldReader<'a> {
+    file: &'a hdf5::File,
+    result: Result<(), String>,
+}
+
+impl FieldVisitorMut for FieldReader<'_> {
+    fn field<T: ParticleValue>(&mut self, name: &'static str, values: &mut Vec<T>) {
+        if self.result.is_ok() {
+            match get_values(self.file, &format!("particles/{name}")) {
+                Ok(v) => *values = v,
+                Err(e) => self.result = Err(e),
+            }
+        }
+    }
 }
 
 fn h5err(context: &str) -> impl Fn(hdf5::Error) -> String + '_ {
@@ -131,7 +180,7 @@ pub fn write(path: &Path, ckpt: &Checkpoint) -> Result<(), String> {
         put_scalar(&file, "step", ckpt.step)?;
         put_scalar(&file, "time", ckpt.time)?;
         put_scalar(&file, "rotation", ckpt.rotation)?;
-        put_scalar(&file, "n_particles", s.position.len() as u64)?;
+        put_scalar(&file, "n_particles", s.particles.len() as u64)?;
         put_str(&file, "config_toml", &ckpt.config_toml)?;
 
         let g = group(&file, "scenario")?;
@@ -153,17 +202,12 @@ pub fn write(path: &Path, ckpt: &Checkpoint) -> Result<(), String> {
         put_scalar(&g, "erosions", w.n_minus)?;
 
         let g = group(&file, "particles")?;
-        put_data(&g, "position", &flat3(&s.position), 3)?;
-        put_data(&g, "velocity", &flat3(&s.velocity), 3)?;
-        put_data(&g, "angular_velocity", &flat3(&s.angular_velocity), 3)?;
-        put_data(&g, "force", &flat3(&s.force), 3)?;
-        put_data(&g, "torque", &flat3(&s.torque), 3)?;
-        put_data(&g, "radius", &s.radius, 1)?;
-        put_data(&g, "mass", &s.mass, 1)?;
-        put_data(&g, "inertia", &s.inertia, 1)?;
-        put_data(&g, "class", &s.class, 1)?;
-        put_data(&g, "wet", &s.wet, 1)?;
-        put_data(&g, "granule", &s.granule, 1)?;
+        let mut fields = FieldWriter {
+            group: &g,
+            result: Ok(()),
+        };
+        s.particles.visit(&mut fields);
+        fields.result?;
 
         let g = group(&file, "contacts")?;
         let ids: Vec<u32> = s
@@ -172,13 +216,13 @@ pub fn write(path: &Path, ckpt: &Checkpoint) -> Result<(), String> {
             .flat_map(|p| p.iter().copied())
             .collect();
         put_data(&g, "ids", &ids, 2)?;
-        put_data(&g, "spring", &flat3(&s.contact_spring), 3)?;
-        put_data(&g, "bridge", &s.contact_bridge, 1)?;
+        put_values(&g, "spring", &s.contact_spring)?;
+        put_values(&g, "bridge", &s.contact_bridge)?;
 
         let g = group(&file, "walls")?;
         put_data(&g, "particle", &s.wall_particle, 1)?;
         put_data(&g, "facet", &s.wall_facet, 1)?;
-        put_data(&g, "spring", &flat3(&s.wall_spring), 3)?;
+        put_values(&g, "spring", &s.wall_spring)?;
 
         let g = group(&file, "writers")?;
         let text = |lines: &[String]| -> Vec<u8> {
@@ -260,32 +304,27 @@ pub fn read(path: &Path) -> Result<Checkpoint, String> {
     if !ids.len().is_multiple_of(2) {
         return Err("contacts/ids does not have 2 columns".into());
     }
+    let mut particles = Particles::default();
+    let mut fields = FieldReader {
+        file: &file,
+        result: Ok(()),
+    };
+    particles.visit_mut(&mut fields);
+    fields.result?;
+    particles.id = (0..particles.len() as u32).collect();
     let snapshot = Snapshot {
         step: get_scalar(&file, "step")?,
         phase: get_scalar(&g, "phase")?,
         spin_start_step: get_scalar(&g, "spin_start_step")?,
         rng_fill_counter: get_scalar(&g, "rng_fill_counter")?,
         wetting,
-        position: unflat3(get_data(&file, "particles/position")?, "particles/position")?,
-        velocity: unflat3(get_data(&file, "particles/velocity")?, "particles/velocity")?,
-        angular_velocity: unflat3(
-            get_data(&file, "particles/angular_velocity")?,
-            "particles/angular_velocity",
-        )?,
-        force: unflat3(get_data(&file, "particles/force")?, "particles/force")?,
-        torque: unflat3(get_data(&file, "particles/torque")?, "particles/torque")?,
-        radius: get_data(&file, "particles/radius")?,
-        mass: get_data(&file, "particles/mass")?,
-        inertia: get_data(&file, "particles/inertia")?,
-        class: get_data(&file, "particles/class")?,
-        wet: get_data(&file, "particles/wet")?,
-        granule: get_data(&file, "particles/granule")?,
+        particles,
         contact_ids: ids.chunks(2).map(|c| [c[0], c[1]]).collect(),
-        contact_spring: unflat3(get_data(&file, "contacts/spring")?, "contacts/spring")?,
-        contact_bridge: get_data(&file, "contacts/bridge")?,
+        contact_spring: get_values::<Vec3>(&file, "contacts/spring")?,
+        contact_bridge: get_values::<bool>(&file, "contacts/bridge")?,
         wall_particle: get_data(&file, "walls/particle")?,
         wall_facet: get_data(&file, "walls/facet")?,
-        wall_spring: unflat3(get_data(&file, "walls/spring")?, "walls/spring")?,
+        wall_spring: get_values::<Vec3>(&file, "walls/spring")?,
     };
     Ok(Checkpoint {
         snapshot,

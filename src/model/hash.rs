@@ -38,18 +38,7 @@ pub fn canonical_bytes(state: &State) -> Vec<u8> {
     }
     let by_id = p.by_id();
     for &k in &by_id {
-        let i = k as usize;
-        put_vec(&mut buf, &p.position[i]);
-        put_vec(&mut buf, &p.velocity[i]);
-        put_vec(&mut buf, &p.angular_velocity[i]);
-        put_vec(&mut buf, &p.force[i]);
-        put_vec(&mut buf, &p.torque[i]);
-        buf.extend_from_slice(&p.radius[i].to_le_bytes());
-        buf.extend_from_slice(&p.mass[i].to_le_bytes());
-        buf.extend_from_slice(&p.inertia[i].to_le_bytes());
-        buf.push(p.class[i]);
-        buf.push(p.wet[i] as u8);
-        buf.push(p.granule[i] as u8);
+        p.put_particle_le(k as usize, &mut buf);
     }
     let active = state.active_contacts_by_id();
     buf.extend_from_slice(&(active.len() as u64).to_le_bytes());

@@ -3,29 +3,211 @@
 
 use super::Vec3;
 
-/// Particle arrays, indexed by particle id.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Particles {
-    pub position: Vec<Vec3>,
-    pub velocity: Vec<Vec3>,
-    pub angular_velocity: Vec<Vec3>,
-    /// Force at the current positions and half-step velocities [N] (velocity-Verlet carries it).
-    pub force: Vec<Vec3>,
-    pub torque: Vec<Vec3>,
-    /// Size class index into `Params::classes`.
-    pub class: Vec<u8>,
-    pub radius: Vec<f64>,
-    pub mass: Vec<f64>,
-    pub inertia: Vec<f64>,
-    /// Carries liquid (section 2.3).
-    pub wet: Vec<bool>,
-    /// Member of the tracked granule (section 3).
-    pub granule: Vec<bool>,
-    /// The particle's permanent id. Storage order is spatial (re-sorted at
-    /// neighbour-list builds for cache locality); everything that leaves the
-    /// engine (hash, files, reductions) is ordered by id.
-    pub id: Vec<u32>,
+/// One per-particle value as it is hashed and stored in files.
+pub trait ParticleValue: Copy + Default + PartialEq + Send + Sync + std::fmt::Debug {
+    /// Scalars per value in a file (3 for a vector, 1 otherwise).
+    const COLUMNS: usize;
+    /// The scalar type of its file column.
+    const SCALAR: Scalar;
+    /// Appends the canonical little-endian encoding (`hash::canonical_bytes`).
+    fn put_le(&self, buf: &mut Vec<u8>);
+    /// The values as file columns, row-major.
+    fn flatten(values: &[Self]) -> Flat;
+    /// The values from file columns; `None` if the length or a value is not
+    /// one this type can hold.
+    fn unflatten(flat: Flat) -> Option<Vec<Self>>;
+    /// A different value (for the test that every field reaches the hash).
+    fn perturbed(&self) -> Self;
 }
+
+/// The scalar type of a file column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scalar {
+    F64,
+    U8,
+}
+
+/// File columns of one field.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Flat {
+    F64(Vec<f64>),
+    U8(Vec<u8>),
+}
+
+impl ParticleValue for Vec3 {
+    const COLUMNS: usize = 3;
+    const SCALAR: Scalar = Scalar::F64;
+    fn put_le(&self, buf: &mut Vec<u8>) {
+        for c in self.iter() {
+            buf.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    fn flatten(values: &[Self]) -> Flat {
+        Flat::F64(values.iter().flat_map(|v| [v.x, v.y, v.z]).collect())
+    }
+    fn unflatten(flat: Flat) -> Option<Vec<Self>> {
+        match flat {
+            Flat::F64(v) if v.len().is_multiple_of(3) => {
+                Some(v.chunks(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect())
+            }
+            _ => None,
+        }
+    }
+    fn perturbed(&self) -> Self {
+        Vec3::new(self.x, self.y, self.z * 1.5 + 1e-3)
+    }
+}
+
+impl ParticleValue for f64 {
+    const COLUMNS: usize = 1;
+    const SCALAR: Scalar = Scalar::F64;
+    fn put_le(&self, buf: &mut Vec<u8>) {
+        buf.extend_from_slice(&self.to_le_bytes());
+    }
+    fn flatten(values: &[Self]) -> Flat {
+        Flat::F64(values.to_vec())
+    }
+    fn unflatten(flat: Flat) -> Option<Vec<Self>> {
+        match flat {
+            Flat::F64(v) => Some(v),
+            Flat::U8(_) => None,
+        }
+    }
+    fn perturbed(&self) -> Self {
+        self * 1.5 + 1e-3
+    }
+}
+
+impl ParticleValue for u8 {
+    const COLUMNS: usize = 1;
+    const SCALAR: Scalar = Scalar::U8;
+    fn put_le(&self, buf: &mut Vec<u8>) {
+        buf.push(*self);
+    }
+    fn flatten(values: &[Self]) -> Flat {
+        Flat::U8(values.to_vec())
+    }
+    fn unflatten(flat: Flat) -> Option<Vec<Self>> {
+        match flat {
+            Flat::U8(v) => Some(v),
+            Flat::F64(_) => None,
+        }
+    }
+    fn perturbed(&self) -> Self {
+        self.wrapping_add(1)
+    }
+}
+
+impl ParticleValue for bool {
+    const COLUMNS: usize = 1;
+    const SCALAR: Scalar = Scalar::U8;
+    fn put_le(&self, buf: &mut Vec<u8>) {
+        buf.push(*self as u8);
+    }
+    fn flatten(values: &[Self]) -> Flat {
+        Flat::U8(values.iter().map(|&b| b as u8).collect())
+    }
+    fn unflatten(flat: Flat) -> Option<Vec<Self>> {
+        match flat {
+            Flat::U8(v) if v.iter().all(|&b| b <= 1) => Some(v.iter().map(|&b| b != 0).collect()),
+            _ => None,
+        }
+    }
+    fn perturbed(&self) -> Self {
+        !self
+    }
+}
+
+/// Visits every per-particle field, in the order of [`per_particle_fields!`].
+pub trait FieldVisitor {
+    fn field<T: ParticleValue>(&mut self, name: &'static str, values: &[T]);
+}
+
+/// Visits every per-particle field mutably.
+pub trait FieldVisitorMut {
+    fn field<T: ParticleValue>(&mut self, name: &'static str, values: &mut Vec<T>);
+}
+
+/// The per-particle fields of the state, listed once. The struct
+/// [`Particles`], its `permute`, the canonical hash encoding, the snapshot and
+/// the checkpoint datasets (`particles/<name>`) all expand from this list, in
+/// this order, so a new field is added here and nowhere else. The permanent
+/// `id` is the key, kept apart.
+macro_rules! per_particle_fields {
+    ($callback:ident) => {
+        $callback! {
+            /// Centre position [m].
+            position: Vec3,
+            /// Velocity [m/s] (end of step; velocity-Verlet).
+            velocity: Vec3,
+            /// Angular velocity [rad/s].
+            angular_velocity: Vec3,
+            /// Force at the current positions and half-step velocities [N] (velocity-Verlet carries it).
+            force: Vec3,
+            /// Torque [N m], as the force.
+            torque: Vec3,
+            /// Radius [m].
+            radius: f64,
+            /// Mass [kg].
+            mass: f64,
+            /// Moment of inertia 2/5 m r^2 [kg m^2].
+            inertia: f64,
+            /// Size class index into `Params::classes`.
+            class: u8,
+            /// Carries liquid (section 2.3).
+            wet: bool,
+            /// Member of the tracked granule (section 3).
+            granule: bool,
+        }
+    };
+}
+
+macro_rules! define_particles {
+    ($($(#[doc = $doc:literal])* $name:ident: $ty:ty,)*) => {
+        /// Particle arrays (structure of arrays), one entry per particle in
+        /// storage order.
+        #[derive(Debug, Clone, Default, PartialEq)]
+        pub struct Particles {
+            $($(#[doc = $doc])* pub $name: Vec<$ty>,)*
+            /// The particle's permanent id. Storage order is spatial (re-sorted at
+            /// neighbour-list builds for cache locality); everything that leaves the
+            /// engine (hash, files, reductions) is ordered by id.
+            pub id: Vec<u32>,
+        }
+
+        impl Particles {
+            /// Reorders every array so that new index k holds old index `perm[k]`.
+            pub fn permute(&mut self, perm: &[u32]) {
+                $(self.$name = permuted(&self.$name, perm);)*
+                self.id = permuted(&self.id, perm);
+            }
+
+            /// Appends storage particle `i`'s fields to `buf`, canonical encoding.
+            pub fn put_particle_le(&self, i: usize, buf: &mut Vec<u8>) {
+                $(self.$name[i].put_le(buf);)*
+            }
+
+            /// Calls `v` with every per-particle field (not the id).
+            pub fn visit(&self, v: &mut impl FieldVisitor) {
+                $(v.field(stringify!($name), &self.$name);)*
+            }
+
+            /// Calls `v` with every per-particle field, mutably (not the id).
+            pub fn visit_mut(&mut self, v: &mut impl FieldVisitorMut) {
+                $(v.field(stringify!($name), &mut self.$name);)*
+            }
+
+            /// Appends one particle with every field at its default but
+            /// those given; its id is the next one.
+            fn push_default(&mut self) {
+                $(self.$name.push(Default::default());)*
+                self.id.push(self.id.len() as u32);
+            }
+        }
+    };
+}
+
+per_particle_fields!(define_particles);
 
 impl Particles {
     pub fn len(&self) -> usize {
@@ -35,18 +217,13 @@ impl Particles {
         self.position.is_empty()
     }
     pub fn push(&mut self, position: Vec3, class: u8, radius: f64, mass: f64, inertia: f64) {
-        self.position.push(position);
-        self.velocity.push(Vec3::zeros());
-        self.angular_velocity.push(Vec3::zeros());
-        self.force.push(Vec3::zeros());
-        self.torque.push(Vec3::zeros());
-        self.class.push(class);
-        self.radius.push(radius);
-        self.mass.push(mass);
-        self.inertia.push(inertia);
-        self.wet.push(false);
-        self.granule.push(false);
-        self.id.push(self.id.len() as u32);
+        self.push_default();
+        let i = self.len() - 1;
+        self.position[i] = position;
+        self.class[i] = class;
+        self.radius[i] = radius;
+        self.mass[i] = mass;
+        self.inertia[i] = inertia;
     }
 
     /// Storage index of every id: `by_id()[id]`.
@@ -56,25 +233,6 @@ impl Particles {
             order[id as usize] = k as u32;
         }
         order
-    }
-
-    /// Reorders every array so that new index k holds old index `perm[k]`.
-    pub fn permute(&mut self, perm: &[u32]) {
-        fn apply<T: Copy + Send + Sync>(v: &mut Vec<T>, perm: &[u32]) {
-            *v = permuted(v, perm);
-        }
-        apply(&mut self.position, perm);
-        apply(&mut self.velocity, perm);
-        apply(&mut self.angular_velocity, perm);
-        apply(&mut self.force, perm);
-        apply(&mut self.torque, perm);
-        apply(&mut self.class, perm);
-        apply(&mut self.radius, perm);
-        apply(&mut self.mass, perm);
-        apply(&mut self.inertia, perm);
-        apply(&mut self.wet, perm);
-        apply(&mut self.granule, perm);
-        apply(&mut self.id, perm);
     }
 }
 
