@@ -13,4 +13,5 @@ pub mod observe;
 pub mod physics;
 pub mod reduce;
 pub mod scenario;
+pub mod simulation;
 pub mod validation;

@@ -1,60 +1,65 @@
 #!/bin/bash
-# Time LIGGGHTS 3.8.0 (Debian package) on the benchmark drum from an established-flow state,
-# at 1 and 2 MPI ranks, like shared/bench/bench_timing.sh does.
+# Time LIGGGHTS 3.8.0 (Debian package) on the benchmark drum from its established-flow state,
+# at 1 and 2 MPI ranks:
 #
-#   PEERDIR : dir with drum.stl, liggghts_time.in, flow_state.data (default /tmp/peerbench;
-#             prepare_liggghts.sh makes it)
-#   NSTEPS  : timed steps per run (default 20000); NWARM untimed warm-up steps first (default 1000)
-#   RANKS   : rank counts to time (default "1 2")
-#   LOGDIR  : where the runs and their logs go (default: a new /tmp/liggghts_timing.XXXXXX)
+#   benches/peers/liggghts_timing.sh [WORKDIR]
+#
+# WORKDIR holds the state made by prepare_liggghts.sh (flow_state.data, drum.stl,
+# liggghts_time.in). If it has no flow_state.data, prepare_liggghts.sh WORKDIR is run first
+# (untimed: 0.15 s settling + 3 rotations, ~2 min; WORKDIR must then be new or empty). Without
+# WORKDIR a new mktemp -d is used (so the state is built every time). Each call writes its
+# runs and logs into a new WORKDIR/timing.XXXXXX and changes nothing else.
+#
+# Protocol per rank count: read flow_state.data (the LIGGGHTS dump at 3.018 rotations; no
+# contact history), NWARM untimed steps, then NSTEPS timed steps (liggghts_time.in).
+#
+#   NSTEPS : timed steps per run (default 20000)
+#   NWARM  : untimed steps before them (default 1000)
+#   RANKS  : rank counts to time (default "1 2")
+#   (NROT, TSETTLE, NP, PYTHON, PEER_INSTALL are passed on to prepare_liggghts.sh)
 #
 # stdout: exactly one line per rank count,
 #   liggghts ranks=<n> steps=<s> wall_s=<w> particle_steps_per_s=<value>
 # (wall_s = LIGGGHTS "Loop time" of the timed run; particle_steps_per_s = atoms*steps/wall_s).
-# Load average and log locations go to stderr.
+# Load averages and log locations go to stderr.
 set -euo pipefail
 
-PEERDIR=${PEERDIR:-/tmp/peerbench}
+here=$(cd "$(dirname "$0")" && pwd)
+. "$here/common.sh"
 NSTEPS=${NSTEPS:-20000}
 NWARM=${NWARM:-1000}
 RANKS=${RANKS:-"1 2"}
 
+work=$(peer_workdir liggghts_peer "${1:-}")
+if [ ! -f "$work/flow_state.data" ]; then
+  echo "# liggghts_timing: no $work/flow_state.data, running prepare_liggghts.sh $work (untimed)" >&2
+  "$here/prepare_liggghts.sh" "$work" >&2
+fi
 for f in drum.stl liggghts_time.in flow_state.data; do
-  if [ ! -f "$PEERDIR/$f" ]; then
-    echo "liggghts_timing.sh: $PEERDIR/$f missing (run prepare_liggghts.sh first)" >&2
-    exit 1
-  fi
+  [ -f "$work/$f" ] || { echo "liggghts_timing.sh: $work/$f missing" >&2; exit 1; }
 done
 for c in liggghts mpirun; do
   command -v "$c" >/dev/null || { echo "liggghts_timing.sh: $c not found (apt-get install -y liggghts openmpi-bin)" >&2; exit 1; }
 done
+peer_mpirun
+natoms=$(awk '$2 == "atoms" { print $1; exit }' "$work/flow_state.data")
 
-PEERDIR=$(cd "$PEERDIR" && pwd)
-LOGDIR=${LOGDIR:-$(mktemp -d /tmp/liggghts_timing.XXXXXX)}
-mkdir -p "$LOGDIR"
-# run in LOGDIR (liggghts_time.in opens drum.stl relative to the cwd), PEERDIR stays untouched
-for f in drum.stl liggghts_time.in flow_state.data; do ln -sf "$PEERDIR/$f" "$LOGDIR/$f"; done
+logdir=$(mktemp -d "$work/timing.XXXXXX")
+# liggghts_time.in opens drum.stl relative to the cwd; the state files stay untouched
+for f in drum.stl liggghts_time.in flow_state.data; do ln -s "$work/$f" "$logdir/$f"; done
 
-mpi_root=()
-[ "$(id -u)" = 0 ] && mpi_root=(--allow-run-as-root)
-
-echo "# liggghts_timing: nproc=$(nproc) PEERDIR=$PEERDIR LOGDIR=$LOGDIR steps=$NSTEPS warm=$NWARM" >&2
+echo "# liggghts_timing: nproc=$(nproc) WORKDIR=$work logs=$logdir steps=$NSTEPS warm=$NWARM" >&2
 for np in $RANKS; do
   log="log.time.np$np"
-  echo "# np=$np load before: $(cut -d' ' -f1-3 /proc/loadavg)" >&2
-  if ! (cd "$LOGDIR" && mpirun "${mpi_root[@]}" -np "$np" liggghts -in liggghts_time.in -log "$log" \
+  echo "# liggghts np=$np load before: $(cut -d' ' -f1-3 /proc/loadavg)" >&2
+  if ! (cd "$logdir" && "${MPIRUN[@]}" -np "$np" liggghts -in liggghts_time.in -log "$log" \
           -var state flow_state.data -var nwarm "$NWARM" -var ntime "$NSTEPS" \
           > "$log.stdout" 2> "$log.stderr"); then
-    echo "liggghts_timing.sh: LIGGGHTS failed at np=$np, see $LOGDIR/$log*" >&2
-    tail -20 "$LOGDIR/$log.stderr" "$LOGDIR/$log.stdout" >&2 || true
+    echo "liggghts_timing.sh: LIGGGHTS failed at np=$np, see $logdir/$log*" >&2
+    tail -20 "$logdir/$log.stderr" "$logdir/$log.stdout" >&2 || true
     exit 1
   fi
-  # "Loop time of <wall> on <np> procs for <steps> steps with <atoms> atoms" of the timed (last) run
-  loop=$(grep "^Loop time" "$LOGDIR/$log" | tail -1)
-  [ -n "$loop" ] || { echo "liggghts_timing.sh: no Loop time in $LOGDIR/$log" >&2; exit 1; }
-  read -r wall procs steps atoms <<<"$(awk '{print $4, $6, $9, $12}' <<<"$loop")"
-  [ "$atoms" = 5000 ] || echo "# warning: np=$np ended with $atoms atoms (lost particles?)" >&2
-  awk -v np="$procs" -v s="$steps" -v w="$wall" -v n="$atoms" \
-    'BEGIN { printf "liggghts ranks=%d steps=%d wall_s=%.3f particle_steps_per_s=%.4e\n", np, s, w, n * s / w }'
+  grep -q "TIMED RUN START" "$logdir/$log" || { echo "liggghts_timing.sh: no timed run in $logdir/$log" >&2; exit 1; }
+  peer_loop_line liggghts "$logdir/$log" "$natoms"
 done
-echo "# load after: $(cut -d' ' -f1-3 /proc/loadavg)" >&2
+echo "# liggghts load after: $(cut -d' ' -f1-3 /proc/loadavg)" >&2

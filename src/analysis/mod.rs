@@ -4,6 +4,8 @@
 pub mod fit;
 pub mod plot;
 
+use crate::granule::{EventKind, GranuleEvent};
+use crate::scenario::run::RotationRow;
 use fit::{FitResult, Model};
 use serde::Serialize;
 use std::path::Path;
@@ -34,50 +36,22 @@ pub struct Analysis {
 
 pub const FIT_SCHEMA_VERSION: u32 = 1;
 
-/// Reads the granule columns of `summary.csv`.
+/// Reads the granule columns of `summary.csv` (typed rows, `io::summary`).
 pub fn read_summary(path: &Path) -> Result<(Model, Series), String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines
-        .next()
-        .ok_or_else(|| format!("{} is empty", path.display()))?
-        .split(',')
-        .collect();
-    let col = |name: &str| {
-        header.iter().position(|h| *h == name).ok_or_else(|| {
-            format!(
-                "{}: no column `{name}` (a summary of schema version 2 or later is needed)",
-                path.display()
-            )
-        })
-    };
-    let (c_nr, c_ng, c_p, c_m, c_free) = (
-        col("rotation_since_wetting")?,
-        col("granule_size")?,
-        col("accretions")?,
-        col("erosions")?,
-        col("free_wet")?,
-    );
+    let rows: Vec<RotationRow> = crate::io::summary::read_csv(path)?;
     let mut series = Series::default();
     let mut model = None;
-    for (k, line) in lines.enumerate() {
-        let f: Vec<&str> = line.split(',').collect();
-        let num = |c: usize| -> Result<f64, String> {
-            f.get(c).and_then(|v| v.parse::<f64>().ok()).ok_or_else(|| {
-                format!(
-                    "{}: line {}: column {} is not a number",
-                    path.display(),
-                    k + 2,
-                    header[c]
-                )
-            })
-        };
-        let n_r = num(c_nr)?;
+    for r in &rows {
+        let n_r = r.rotation_since_wetting;
         if n_r <= 0.0 {
             continue;
         }
-        let (n_g, n_plus, n_minus, free) = (num(c_ng)?, num(c_p)?, num(c_m)?, num(c_free)?);
+        let (n_g, n_plus, n_minus, free) = (
+            r.granule_size as f64,
+            r.accretions as f64,
+            r.erosions as f64,
+            r.free_wet as f64,
+        );
         if model.is_none() {
             let m = Model {
                 n_wet: n_g + free,
@@ -114,8 +88,7 @@ pub fn read_summary(path: &Path) -> Result<(Model, Series), String> {
 /// fits see the whole history rather than one point per rotation. The per-
 /// rotation points of the summary are kept where no event falls.
 pub fn read_events(path: &Path, model: &Model, summary: &Series) -> Result<Series, String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let events: Vec<GranuleEvent> = crate::io::summary::read_csv(path)?;
     let mut series = Series {
         n_r: vec![0.0],
         n_g: vec![model.n_g0],
@@ -123,21 +96,13 @@ pub fn read_events(path: &Path, model: &Model, summary: &Series) -> Result<Serie
         n_minus: vec![0.0],
     };
     let (mut plus, mut minus) = (0.0, 0.0);
-    for (k, line) in text.lines().skip(1).enumerate() {
-        let f: Vec<&str> = line.split(',').collect();
-        let bad = || format!("{}: line {} is not an event row", path.display(), k + 2);
-        if f.len() < 7 {
-            return Err(bad());
+    for e in &events {
+        match e.kind {
+            EventKind::Accretion => plus += 1.0,
+            EventKind::Erosion => minus += 1.0,
         }
-        let n_r: f64 = f[3].parse().map_err(|_| bad())?;
-        match f[5] {
-            "accretion" => plus += 1.0,
-            "erosion" => minus += 1.0,
-            _ => return Err(bad()),
-        }
-        let n_g: f64 = f[6].parse().map_err(|_| bad())?;
-        series.n_r.push(n_r);
-        series.n_g.push(n_g);
+        series.n_r.push(e.rotation_since_wetting);
+        series.n_g.push(e.granule_size as f64);
         series.n_plus.push(plus);
         series.n_minus.push(minus);
     }

@@ -56,7 +56,7 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
         .into());
     }
     let warm_pool = thread_pool(threads.iter().copied().max())?;
-    println!("{}", super::run::describe(&params));
+    println!("{}", crate::simulation::describe(&params));
     let n = params.n_particles();
     let mut sim = warm_pool
         .install(|| -> Result<Simulation, crate::scenario::run::RunError> {

@@ -64,8 +64,8 @@ pub fn run(args: InspectArgs) -> Result<(), Failure> {
     }
     println!(
         "summary rows: {}  events: {}",
-        ckpt.summary_lines.len(),
-        ckpt.event_lines.len()
+        ckpt.summary.len(),
+        ckpt.events.len()
     );
     println!("state_blake3: {}", ckpt.state_blake3);
     if args.verify {

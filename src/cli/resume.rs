@@ -2,16 +2,17 @@
 //!
 //! A resume never writes into the run it comes from: by default its outputs go
 //! to `<run>/resumed-from-<checkpoint>/` (for a checkpoint under
-//! `<run>/checkpoints/`), a directory that must not exist unless `--force`.
-//! Its `summary.csv` and `events.csv` start with the rows the checkpoint
-//! carries, so at rotation m they equal the uninterrupted run's files.
+//! `<run>/checkpoints/`), a directory that must not exist unless `--force`,
+//! and an `--out` that is (or holds) the checkpoint's own run is refused. Its
+//! `summary.csv` and `events.csv` start with the rows the checkpoint carries,
+//! so at rotation m they equal the uninterrupted run's files. It keeps the
+//! checkpoint's cadence unless `--checkpoint-every` is given.
 
-use super::run::{describe, progress_bar, stability_report, OutputArgs, Session};
+use super::run::{execute_into, OutputArgs};
 use super::{thread_pool, Failure};
-use crate::config::{self, resolve};
-use crate::io::{checkpoint, run_dir};
-use crate::model::Phase;
-use crate::scenario::run::{RunError, Simulation};
+use crate::io::checkpoint;
+use crate::io::run_dir::{resumed_out as default_out, run_of};
+use crate::simulation::{Plan, Run, Stop};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
@@ -28,84 +29,62 @@ pub struct ResumeArgs {
     pub output: OutputArgs,
 }
 
-/// `<run>/resumed-from-<stem>` for `<run>/checkpoints/<stem>.h5`, else next to the file.
-pub fn default_out(ckpt: &Path) -> PathBuf {
-    let stem = ckpt
-        .file_stem()
-        .map_or("checkpoint".into(), |s| s.to_string_lossy().to_string());
-    let parent = ckpt.parent().unwrap_or(Path::new("."));
-    let run = if parent.file_name().is_some_and(|n| n == "checkpoints") {
-        parent.parent().unwrap_or(Path::new("."))
-    } else {
-        parent
+/// Refuses an output directory that is the checkpoint's own run or one of
+/// its ancestors (writing there would replace the run, or delete it with
+/// `--force`).
+fn check_out(out: &Path, ckpt: &Path) -> Result<(), Failure> {
+    let canon = |p: &Path| std::fs::canonicalize(p).ok();
+    let (Some(out_c), Some(ckpt_c)) = (canon(out), canon(ckpt)) else {
+        return Ok(()); // `out` does not exist yet: it cannot hold the checkpoint.
     };
-    run.join(format!("resumed-from-{stem}"))
-}
-
-pub fn run(args: ResumeArgs) -> Result<(), Failure> {
-    let ckpt = checkpoint::read(&args.checkpoint).map_err(Failure::runtime)?;
-    let state = checkpoint::verified_state(&ckpt).map_err(Failure::runtime)?;
-    if state.phase != Phase::Rotating {
-        return Err(Failure::runtime(
-            "the checkpoint was taken before spin-up; resume needs a rotating drum",
-        ));
-    }
-    let config = config::parse(&ckpt.config_toml, "checkpoint config_toml")?;
-    let params = resolve(&config)?;
-    let until = match (args.until_rotation, args.rotations) {
-        (Some(u), _) => u,
-        (None, Some(r)) => ckpt.rotation + r,
-        (None, None) => params.rotations,
-    };
-    if !(until.is_finite() && until > ckpt.rotation) {
+    let run = canon(&run_of(ckpt));
+    if ckpt_c.starts_with(&out_c) || run.as_ref() == Some(&out_c) {
         return Err(Failure {
             message: format!(
-                "`--until-rotation`/`--rotations`: the run would end at rotation {until}, not after the checkpoint's rotation {:.6}",
-                ckpt.rotation
+                "`--out`: {} holds the run the checkpoint {} comes from; a resume never writes into it (choose another directory or leave --out out for {})",
+                out.display(),
+                ckpt.display(),
+                default_out(ckpt).display()
             ),
             code: 2,
         });
     }
-    let pool = thread_pool(args.output.threads)?;
-    let (dir, checkpoints) =
-        args.output
-            .prepare(default_out(&args.checkpoint), &config, &params)?;
-    let say = |line: &str| {
-        println!("{line}");
-        run_dir::log_line(&dir, line);
+    Ok(())
+}
+
+pub fn run(args: ResumeArgs) -> Result<(), Failure> {
+    let ckpt = checkpoint::read(&args.checkpoint).map_err(Failure::runtime)?;
+    let out = args
+        .output
+        .out
+        .clone()
+        .unwrap_or_else(|| default_out(&args.checkpoint));
+    check_out(&out, &args.checkpoint)?;
+    let stop = match (args.until_rotation, args.rotations) {
+        (Some(u), _) => Stop::AtRotation(u),
+        (None, Some(r)) => Stop::MoreRotations(r),
+        (None, None) => Stop::ConfigRotations,
     };
-    say(&format!(
-        "drum {} resume `{}` from {} (step {}, rotation {:.6}, state_blake3 {}) -> {} ({} threads)",
-        env!("CARGO_PKG_VERSION"),
-        config.name,
+    let header_from = format!(
+        "from {} (step {}, rotation {:.6}, state_blake3 {})",
         args.checkpoint.display(),
         ckpt.step,
         ckpt.rotation,
-        ckpt.state_blake3,
-        dir.display(),
+        ckpt.state_blake3
+    );
+    let plan = Plan {
+        stop,
+        checkpoint_every: args.output.cadence()?,
+        ..Plan::resume(ckpt)
+    };
+    let pool = thread_pool(args.output.threads)?;
+    let run = pool.install(|| Run::prepare(plan))?;
+    let header = format!(
+        "drum {} resume `{}` {header_from} -> {} ({} threads)",
+        env!("CARGO_PKG_VERSION"),
+        run.config.name,
+        out.display(),
         pool.current_num_threads()
-    ));
-    if ckpt.program_version != format!("drum {}", env!("CARGO_PKG_VERSION")) {
-        say(&format!(
-            "note: the checkpoint was written by {}; bitwise continuation is promised for the same program version",
-            ckpt.program_version
-        ));
-    }
-    say(&describe(&params));
-    say(&stability_report(&params));
-    let result = pool.install(|| -> Result<(), RunError> {
-        let mut sim = Simulation::from_state(params.clone(), state, config.seed);
-        let session = Session {
-            dir: &dir,
-            config: &config,
-            checkpoints,
-            summary_lines: ckpt.summary_lines.clone(),
-            event_lines: ckpt.event_lines.clone(),
-        };
-        session.rotate(&mut sim, until, &progress_bar(), &say)
-    });
-    result.map_err(|e| {
-        run_dir::log_line(&dir, &format!("error: {e}"));
-        Failure::runtime(e.0)
-    })
+    );
+    execute_into(run, &out, args.output.force, &pool, header)
 }

@@ -11,7 +11,8 @@
 
 use crate::model::State;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum EventKind {
     Accretion,
     Erosion,
@@ -26,10 +27,12 @@ impl EventKind {
     }
 }
 
-#[derive(Debug, Clone, PartialEq)]
+/// One accretion or erosion: a row of `events.csv` (`schemas/events.md`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GranuleEvent {
     pub step: u64,
     /// Simulated time [s].
+    #[serde(rename = "time_s")]
     pub time: f64,
     /// Rotations since spin-up.
     pub rotation: f64,
@@ -40,6 +43,9 @@ pub struct GranuleEvent {
     pub kind: EventKind,
     /// N_g after this event.
     pub granule_size: u64,
+    /// `io::summary::EVENTS_SCHEMA_VERSION` of the writer (absent in version 0 files).
+    #[serde(default)]
+    pub schema_version: u32,
 }
 
 fn find(parent: &mut [u32], mut x: u32) -> u32 {
@@ -140,6 +146,7 @@ pub fn update(
             particle: id as u32,
             kind,
             granule_size: size,
+            schema_version: crate::io::summary::EVENTS_SCHEMA_VERSION,
         });
     }
     for e in &events {

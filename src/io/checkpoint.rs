@@ -5,7 +5,7 @@
 //! group and every dataset, so identical states give identical bytes (with the
 //! same HDF5 library).
 
-use crate::config::{Config, Params};
+use super::summary;
 use crate::model::hash::state_blake3;
 use crate::model::snapshot::Snapshot;
 use crate::model::state::{
@@ -13,52 +13,19 @@ use crate::model::state::{
 };
 use crate::model::State;
 use crate::model::Vec3;
+pub use crate::simulation::checkpoint::Checkpoint;
+use crate::simulation::CheckpointEvery;
 use hdf5_metno as hdf5;
 use hdf5_metno::types::VarLenUnicode;
 use std::path::Path;
 use std::str::FromStr;
 
-pub const CHECKPOINT_SCHEMA_VERSION: u32 = 1;
+/// Version 2: tables in shortest round-trip form, the checkpoint cadence
+/// (`checkpoint_every`). Version 1 files are read too.
+pub const CHECKPOINT_SCHEMA_VERSION: u32 = 2;
 pub const KIND: &str = "drum-checkpoint";
 
 /// Everything a checkpoint holds.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Checkpoint {
-    pub snapshot: Snapshot,
-    pub config_toml: String,
-    pub program_version: String,
-    pub state_blake3: String,
-    pub step: u64,
-    pub time: f64,
-    pub rotation: f64,
-    /// `summary.csv` rows and `events.csv` rows written so far (no header).
-    pub summary_lines: Vec<String>,
-    pub event_lines: Vec<String>,
-}
-
-impl Checkpoint {
-    pub fn new(
-        state: &State,
-        params: &Params,
-        config: &Config,
-        summary_lines: &[String],
-        event_lines: &[String],
-    ) -> Result<Self, String> {
-        Ok(Checkpoint {
-            snapshot: Snapshot::from_state(state),
-            config_toml: toml::to_string(config)
-                .map_err(|e| format!("cannot encode the config: {e}"))?,
-            program_version: format!("drum {}", env!("CARGO_PKG_VERSION")),
-            state_blake3: state_blake3(state),
-            step: state.step,
-            time: state.step as f64 * params.dt,
-            rotation: state.rotations(params.steps_per_rotation),
-            summary_lines: summary_lines.to_vec(),
-            event_lines: event_lines.to_vec(),
-        })
-    }
-}
-
 /// Writes one per-particle field (or any [`ParticleValue`] column) as a dataset.
 fn put_values<T: ParticleValue>(
     group: &hdf5::Group,
@@ -225,16 +192,13 @@ pub fn write(path: &Path, ckpt: &Checkpoint) -> Result<(), String> {
         put_values(&g, "spring", &s.wall_spring)?;
 
         let g = group(&file, "writers")?;
-        let text = |lines: &[String]| -> Vec<u8> {
-            let mut t = String::new();
-            for l in lines {
-                t.push_str(l);
-                t.push('\n');
-            }
-            t.into_bytes()
-        };
-        put_data(&g, "summary_csv", &text(&ckpt.summary_lines), 1)?;
-        put_data(&g, "events_csv", &text(&ckpt.event_lines), 1)?;
+        let summary = summary::summary_csv(&ckpt.summary)?;
+        let events = summary::events_csv(&ckpt.events)?;
+        put_data(&g, "summary_csv", summary.as_bytes(), 1)?;
+        put_data(&g, "events_csv", events.as_bytes(), 1)?;
+        if let Some(every) = ckpt.checkpoint_every {
+            put_str(&g, "checkpoint_every", &every.to_string())?;
+        }
         file.flush().map_err(h5err("flush"))?;
     }
     std::fs::rename(&tmp, path)
@@ -257,9 +221,26 @@ fn get_data<T: hdf5::H5Type>(file: &hdf5::File, name: &str) -> Result<Vec<T>, St
         .map_err(|e| format!("dataset `{name}`: {e}"))
 }
 
-fn lines(bytes: Vec<u8>, name: &str) -> Result<Vec<String>, String> {
-    let text = String::from_utf8(bytes).map_err(|_| format!("{name} is not UTF-8"))?;
-    Ok(text.lines().map(str::to_string).collect())
+/// A table stored as CSV text. Version 1 stored the rows without the
+/// header line; the current header is put in front of them.
+fn table<T: serde::de::DeserializeOwned>(
+    file: &hdf5::File,
+    name: &str,
+    version: u32,
+) -> Result<Vec<T>, String> {
+    let bytes: Vec<u8> = get_data(file, name)?;
+    let text = String::from_utf8(bytes).map_err(|_| format!("dataset `{name}` is not UTF-8"))?;
+    let text = if version == 1 {
+        let header = if name.ends_with("summary_csv") {
+            summary::SUMMARY_COLUMNS.join(",")
+        } else {
+            summary::EVENT_COLUMNS.join(",")
+        };
+        format!("{header}\n{text}")
+    } else {
+        text
+    };
+    summary::from_csv(&text, &format!("dataset `{name}`"))
 }
 
 /// Reads a checkpoint; any missing, truncated or malformed part is an error
@@ -279,9 +260,9 @@ pub fn read(path: &Path) -> Result<Checkpoint, String> {
         ));
     }
     let version: u32 = get_scalar(&file, "schema_version")?;
-    if version != CHECKPOINT_SCHEMA_VERSION {
+    if !(1..=CHECKPOINT_SCHEMA_VERSION).contains(&version) {
         return Err(format!(
-            "{}: checkpoint schema version {version}, this drum reads version {CHECKPOINT_SCHEMA_VERSION}",
+            "{}: checkpoint schema version {version}, this drum reads versions 1 to {CHECKPOINT_SCHEMA_VERSION}",
             path.display()
         ));
     }
@@ -334,11 +315,22 @@ pub fn read(path: &Path) -> Result<Checkpoint, String> {
         step: get_scalar(&file, "step")?,
         time: get_scalar(&file, "time")?,
         rotation: get_scalar(&file, "rotation")?,
-        summary_lines: lines(
-            get_data(&file, "writers/summary_csv")?,
-            "writers/summary_csv",
-        )?,
-        event_lines: lines(get_data(&file, "writers/events_csv")?, "writers/events_csv")?,
+        summary: table(&file, "writers/summary_csv", version)?,
+        events: table(&file, "writers/events_csv", version)?,
+        checkpoint_every: match file
+            .group("writers")
+            .and_then(|g| g.attr("checkpoint_every"))
+        {
+            Ok(_) => {
+                let g = file.group("writers").map_err(h5err("writers"))?;
+                let text = get_str(&g, "checkpoint_every")?;
+                Some(
+                    CheckpointEvery::parse(&text)
+                        .map_err(|e| format!("attribute `writers/checkpoint_every`: {e}"))?,
+                )
+            }
+            Err(_) => None,
+        },
     })
 }
 

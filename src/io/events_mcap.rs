@@ -2,15 +2,17 @@
 //! summary message per rotation as JSON messages with JSON Schemas, for
 //! Foxglove and Python's `mcap`. log_time = publish_time = simulated time in
 //! ns. Byte-reproducible: pinned library string, single-threaded zstd, keys in
-//! sorted order, times from the simulation only. Built from the same rows as
+//! the row structs' order, times from the simulation only. Built from the same rows as
 //! `events.csv` and `summary.csv`, so a resumed run writes the same bytes.
 
+use crate::granule::GranuleEvent;
+use crate::scenario::run::RotationRow;
 use mcap::records::MessageHeader;
 use mcap::{Compression, WriteOptions};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-pub const EVENTS_MCAP_SCHEMA_VERSION: u32 = 1;
+pub const EVENTS_MCAP_SCHEMA_VERSION: u32 = 2;
 /// Pinned so that the bytes do not change with the mcap crate's version.
 pub const LIBRARY: &str = "drum-events/1";
 
@@ -18,25 +20,29 @@ const EVENT_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/
 
 const ROTATION_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"drum.Rotation","type":"object","properties":{"step":{"type":"integer"},"time_s":{"type":"number"},"rotation":{"type":"number"},"rotation_since_wetting":{"type":"number"},"granule_size":{"type":"integer"},"accretions":{"type":"integer"},"erosions":{"type":"integer"},"free_wet":{"type":"integer"},"surface_angle_deg":{"type":"number"},"state_blake3":{"type":"string"}},"required":["step","time_s","rotation","granule_size","accretions","erosions"]}"#;
 
-fn num(v: &str) -> serde_json::Value {
-    v.parse::<u64>()
-        .map(serde_json::Value::from)
-        .or_else(|_| v.parse::<f64>().map(serde_json::Value::from))
-        .unwrap_or_else(|_| serde_json::Value::from(v))
+/// The rotation message: the granule columns of a summary row.
+#[derive(serde::Serialize)]
+struct RotationMessage<'a> {
+    step: u64,
+    time_s: f64,
+    rotation: f64,
+    rotation_since_wetting: f64,
+    granule_size: u64,
+    accretions: u64,
+    erosions: u64,
+    free_wet: u64,
+    surface_angle_deg: f64,
+    state_blake3: &'a str,
 }
 
-fn ns(seconds: &str) -> u64 {
-    (seconds.parse::<f64>().unwrap_or(0.0) * 1e9).round() as u64
+/// Log time of a message: simulated time in integer nanoseconds.
+fn ns(seconds: f64) -> u64 {
+    (seconds * 1e9).round() as u64
 }
 
-/// Writes `events.mcap` from the CSV rows (without headers) of
-/// `events.csv` and `summary.csv`.
-pub fn write(
-    path: &Path,
-    summary_header: &str,
-    summary_lines: &[String],
-    event_lines: &[String],
-) -> Result<(), String> {
+/// Writes `events.mcap` from the run's tables (rebuilt whole each time, so a
+/// resumed run reproduces the uninterrupted run's bytes).
+pub fn write(path: &Path, rows: &[RotationRow], events: &[GranuleEvent]) -> Result<(), String> {
     let err = |e: mcap::McapError| format!("{}: {e}", path.display());
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".tmp");
@@ -68,71 +74,34 @@ pub fn write(
         let c_rot = w
             .add_channel(s_rot, "/granule/rotation", "json", &meta)
             .map_err(err)?;
-        const EVENT_KEYS: [&str; 7] = [
-            "step",
-            "time_s",
-            "rotation",
-            "rotation_since_wetting",
-            "particle",
-            "kind",
-            "granule_size",
-        ];
-        let header: Vec<&str> = summary_header.split(',').collect();
-        let keep = [
-            "step",
-            "time_s",
-            "rotation",
-            "rotation_since_wetting",
-            "granule_size",
-            "accretions",
-            "erosions",
-            "free_wet",
-            "surface_angle_deg",
-            "state_blake3",
-        ];
-        // Merge both streams in time order (events before the row of the same step).
+        let json = |e: serde_json::Error| e.to_string();
         let mut messages: Vec<(u64, u8, u32, Vec<u8>)> = Vec::new();
-        for (k, line) in event_lines.iter().enumerate() {
-            let f: Vec<&str> = line.split(',').collect();
-            let obj: serde_json::Map<String, serde_json::Value> = EVENT_KEYS
-                .iter()
-                .zip(&f)
-                .map(|(key, v)| (key.to_string(), num(v)))
-                .collect();
-            let t = ns(f.get(1).copied().unwrap_or("0"));
+        for (k, e) in events.iter().enumerate() {
             messages.push((
-                t,
+                ns(e.time),
                 0,
                 k as u32,
-                serde_json::to_vec(&obj).map_err(|e| e.to_string())?,
+                serde_json::to_vec(e).map_err(json)?,
             ));
         }
-        for (k, line) in summary_lines.iter().enumerate() {
-            let f: Vec<&str> = line.split(',').collect();
-            let obj: serde_json::Map<String, serde_json::Value> = header
-                .iter()
-                .zip(&f)
-                .filter(|(h, _)| keep.contains(h))
-                .map(|(h, v)| {
-                    (
-                        h.to_string(),
-                        if *h == "state_blake3" {
-                            serde_json::Value::from(*v)
-                        } else {
-                            num(v)
-                        },
-                    )
-                })
-                .collect();
-            let t = obj
-                .get("time_s")
-                .and_then(|v| v.as_f64())
-                .map_or(0, |s| (s * 1e9).round() as u64);
+        for (k, r) in rows.iter().enumerate() {
+            let m = RotationMessage {
+                step: r.step,
+                time_s: r.time,
+                rotation: r.rotation,
+                rotation_since_wetting: r.rotation_since_wetting,
+                granule_size: r.granule_size,
+                accretions: r.accretions,
+                erosions: r.erosions,
+                free_wet: r.free_wet,
+                surface_angle_deg: r.surface_angle_deg,
+                state_blake3: &r.state_blake3,
+            };
             messages.push((
-                t,
+                ns(r.time),
                 1,
                 k as u32,
-                serde_json::to_vec(&obj).map_err(|e| e.to_string())?,
+                serde_json::to_vec(&m).map_err(json)?,
             ));
         }
         messages.sort_by_key(|(t, kind, seq, _)| (*t, *kind, *seq));

@@ -4,6 +4,7 @@
 pub mod checkpoint;
 pub mod events_mcap;
 pub mod run_dir;
+pub mod run_writer;
 pub mod summary;
 pub mod trajectory;
 

@@ -40,3 +40,23 @@ pub fn log_line(dir: &Path, line: &str) {
         let _ = writeln!(f, "{line}");
     }
 }
+
+/// The run directory a checkpoint belongs to: `<run>` for
+/// `<run>/checkpoints/<stem>.h5`, else the checkpoint's folder.
+pub fn run_of(ckpt: &Path) -> PathBuf {
+    let parent = ckpt.parent().unwrap_or(Path::new("."));
+    if parent.file_name().is_some_and(|n| n == "checkpoints") {
+        parent.parent().unwrap_or(Path::new(".")).to_path_buf()
+    } else {
+        parent.to_path_buf()
+    }
+}
+
+/// Where a resume writes by default: `<run>/resumed-from-<stem>` for
+/// `<run>/checkpoints/<stem>.h5`, else next to the file.
+pub fn resumed_out(ckpt: &Path) -> PathBuf {
+    let stem = ckpt
+        .file_stem()
+        .map_or("checkpoint".into(), |s| s.to_string_lossy().to_string());
+    run_of(ckpt).join(format!("resumed-from-{stem}"))
+}

@@ -1,50 +1,137 @@
 //! `summary.csv`: one row per drum rotation (schema: `schemas/summary.md`),
 //! and `events.csv`: one row per granule event (schema: `schemas/events.md`).
+//! Both are the serde form of their row structs ([`RotationRow`],
+//! [`GranuleEvent`]) through the `csv` crate, written and read back the same
+//! way by the run writer, checkpoints, validation, MCAP and analysis. Floats
+//! are written in their shortest round-trip form, so a table read back and
+//! written again is byte-identical (what resumed runs rely on).
 
 use crate::granule::GranuleEvent;
 use crate::scenario::run::RotationRow;
+use serde::de::DeserializeOwned;
+use serde::Serialize;
+use std::path::Path;
 
-pub const SUMMARY_SCHEMA_VERSION: u32 = 2;
+/// Version 3: full-precision floats (shortest round-trip), written by serde.
+pub const SUMMARY_SCHEMA_VERSION: u32 = 3;
+/// Version 2: full-precision floats (shortest round-trip), written by serde.
+pub const EVENTS_SCHEMA_VERSION: u32 = 2;
 
-pub const HEADER: &str = "rotation,rotation_since_wetting,step,time_s,kinetic_energy_J,mean_speed_m_per_s,coordination,surface_angle_deg,fill_level,granule_size,accretions,erosions,free_wet,granule_volume_m3,granule_gyration_radius_m,state_blake3,schema_version";
-
-pub fn format_row(r: &RotationRow) -> String {
-    format!(
-        "{:.6},{:.6},{},{:.9e},{:.9e},{:.9e},{:.6},{:.4},{:.5},{},{},{},{},{:.9e},{:.9e},{},{SUMMARY_SCHEMA_VERSION}",
-        r.rotation,
-        r.rotation_since_wetting,
-        r.step,
-        r.time,
-        r.kinetic_energy,
-        r.mean_speed,
-        r.coordination,
-        r.surface_angle_deg,
-        r.fill_level,
-        r.granule_size,
-        r.accretions,
-        r.erosions,
-        r.free_wet,
-        r.granule_volume,
-        r.granule_gyration_radius,
-        r.state_blake3
-    )
+/// The CSV text of `rows`, header first (the header also when empty).
+pub fn to_csv<T: Serialize>(rows: &[T], header: &[&str]) -> Result<String, String> {
+    let mut w = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(Vec::new());
+    w.write_record(header).map_err(|e| e.to_string())?;
+    for r in rows {
+        w.serialize(r).map_err(|e| e.to_string())?;
+    }
+    let bytes = w.into_inner().map_err(|e| e.to_string())?;
+    String::from_utf8(bytes).map_err(|e| e.to_string())
 }
 
-pub const EVENTS_SCHEMA_VERSION: u32 = 1;
+/// Rows of a CSV text with a header line; `origin` names it in errors.
+pub fn from_csv<T: DeserializeOwned>(text: &str, origin: &str) -> Result<Vec<T>, String> {
+    let mut r = csv::ReaderBuilder::new().from_reader(text.as_bytes());
+    r.deserialize()
+        .enumerate()
+        .map(|(k, row)| row.map_err(|e| format!("{origin}: row {}: {e}", k + 1)))
+        .collect()
+}
 
-pub const EVENTS_HEADER: &str =
-    "step,time_s,rotation,rotation_since_wetting,particle,kind,granule_size,schema_version";
+/// Reads a CSV file of rows.
+pub fn read_csv<T: DeserializeOwned>(path: &Path) -> Result<Vec<T>, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    from_csv(&text, &path.display().to_string())
+}
 
-/// One line of `events.csv`.
-pub fn format_event(e: &GranuleEvent) -> String {
-    format!(
-        "{},{:.9e},{:.6},{:.6},{},{},{},{EVENTS_SCHEMA_VERSION}",
-        e.step,
-        e.time,
-        e.rotation,
-        e.rotation_since_wetting,
-        e.particle,
-        e.kind.name(),
-        e.granule_size
-    )
+/// Column names of `summary.csv`, in order.
+pub const SUMMARY_COLUMNS: [&str; 17] = [
+    "rotation",
+    "rotation_since_wetting",
+    "step",
+    "time_s",
+    "kinetic_energy_J",
+    "mean_speed_m_per_s",
+    "coordination",
+    "surface_angle_deg",
+    "fill_level",
+    "granule_size",
+    "accretions",
+    "erosions",
+    "free_wet",
+    "granule_volume_m3",
+    "granule_gyration_radius_m",
+    "state_blake3",
+    "schema_version",
+];
+
+/// Column names of `events.csv`, in order.
+pub const EVENT_COLUMNS: [&str; 8] = [
+    "step",
+    "time_s",
+    "rotation",
+    "rotation_since_wetting",
+    "particle",
+    "kind",
+    "granule_size",
+    "schema_version",
+];
+
+pub fn summary_csv(rows: &[RotationRow]) -> Result<String, String> {
+    to_csv(rows, &SUMMARY_COLUMNS)
+}
+
+pub fn events_csv(events: &[GranuleEvent]) -> Result<String, String> {
+    to_csv(events, &EVENT_COLUMNS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::granule::EventKind;
+
+    #[test]
+    fn rows_round_trip_through_csv_byte_for_byte() {
+        let row = RotationRow {
+            rotation: 1.0000000000000002,
+            rotation_since_wetting: 0.1,
+            step: 7,
+            time: 1e-7 * 3.0,
+            kinetic_energy: f64::NAN,
+            mean_speed: 3.3e-3,
+            coordination: 4.2,
+            surface_angle_deg: -0.0,
+            fill_level: 0.56,
+            granule_size: 100,
+            accretions: 3,
+            erosions: 2,
+            free_wet: 200,
+            granule_volume: 1e-12,
+            granule_gyration_radius: 2e-5,
+            state_blake3: "ab".repeat(32),
+            schema_version: SUMMARY_SCHEMA_VERSION,
+        };
+        let text = summary_csv(std::slice::from_ref(&row)).unwrap();
+        assert!(text.starts_with(&SUMMARY_COLUMNS.join(",")));
+        let back: Vec<RotationRow> = from_csv(&text, "test").unwrap();
+        assert_eq!(back[0].rotation, row.rotation);
+        assert!(back[0].kinetic_energy.is_nan());
+        assert_eq!(summary_csv(&back).unwrap(), text);
+        let ev = GranuleEvent {
+            step: 5,
+            time: 5e-7,
+            rotation: 0.5,
+            rotation_since_wetting: 0.25,
+            particle: 42,
+            kind: EventKind::Erosion,
+            granule_size: 99,
+            schema_version: EVENTS_SCHEMA_VERSION,
+        };
+        let text = events_csv(std::slice::from_ref(&ev)).unwrap();
+        assert!(text.contains(",erosion,"), "{text}");
+        let back: Vec<GranuleEvent> = from_csv(&text, "test").unwrap();
+        assert_eq!(back, vec![ev]);
+    }
 }

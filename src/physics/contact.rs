@@ -43,6 +43,7 @@ use super::damping::{
 use super::laws::capillary_lambert::Lambert;
 use super::laws::capillary_richefeu::Richefeu;
 use super::laws::capillary_willett::Willett;
+use super::laws::hertz_mindlin::HertzMindlin;
 use super::laws::lubrication::Lubrication;
 use super::laws::spring_dashpot::{clipped_normal_force, tangential_force};
 use super::laws::{Capillary, NormalLaw};
@@ -52,19 +53,13 @@ use crate::config::Params;
 use crate::model::state::PairHistory;
 use crate::model::Vec3;
 
-/// sqrt(5/6), the factor of LIGGGHTS' Hertz-Mindlin dashpots.
-const SQRT_5_6: f64 = 0.912_870_929_175_276_8;
-
 /// Normal elastic slot: the repulsive force at an overlap.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Elastic {
     /// f = k_n delta, eq. (2).
     Hooke { k_n: f64 },
     /// f = 4/3 E* sqrt(R*) delta^(3/2) (Hertz); stiffness 2 E* sqrt(R* delta).
-    Hertz {
-        /// 4/3 E* sqrt(R*) [N/m^(3/2)].
-        k_hertz: f64,
-    },
+    Hertz(HertzMindlin),
 }
 
 impl Elastic {
@@ -76,10 +71,7 @@ impl Elastic {
         }
         match *self {
             Elastic::Hooke { k_n } => -k_n * gap,
-            Elastic::Hertz { k_hertz } => {
-                let delta = -gap;
-                k_hertz * delta * delta.sqrt()
-            }
+            Elastic::Hertz(law) => law.normal_elastic_force(-gap),
         }
     }
 
@@ -91,7 +83,7 @@ impl Elastic {
         }
         match *self {
             Elastic::Hooke { k_n } => k_n,
-            Elastic::Hertz { k_hertz } => 1.5 * k_hertz * (-gap).sqrt(),
+            Elastic::Hertz(law) => law.normal_stiffness(-gap),
         }
     }
 }
@@ -101,9 +93,9 @@ impl Elastic {
 pub enum NormalDamping {
     /// Constant gamma_n (eq. 2), with its exact-decay coefficient for this dt.
     Constant { gamma_n: f64, gamma_n_eff: f64 },
-    /// gamma_n = -2 sqrt(5/6) beta sqrt(S_n m*), S_n = 2 E* sqrt(R* delta):
-    /// `factor` = -2 sqrt(5/6) beta sqrt(2 E* sqrt(R*) m*), times delta^(1/4).
-    HertzRestitution { factor: f64 },
+    /// gamma_n = -2 sqrt(5/6) beta sqrt(S_n m*), S_n = 2 E* sqrt(R* delta)
+    /// (LIGGGHTS' restitution damping of `model hertz`).
+    HertzRestitution(HertzMindlin),
 }
 
 impl NormalDamping {
@@ -112,7 +104,7 @@ impl NormalDamping {
     fn raw(&self, gap: f64) -> f64 {
         match *self {
             NormalDamping::Constant { gamma_n, .. } => gamma_n,
-            NormalDamping::HertzRestitution { factor } => factor * (-gap).sqrt().sqrt(),
+            NormalDamping::HertzRestitution(law) => law.normal_damping(-gap),
         }
     }
 
@@ -130,7 +122,7 @@ impl NormalDamping {
                     gamma_n
                 }
             }
-            NormalDamping::HertzRestitution { .. } => {
+            NormalDamping::HertzRestitution(_) => {
                 let raw = self.raw(gap);
                 if stable {
                     exact_decay_coefficient(raw, m_eff, dt)
@@ -153,12 +145,11 @@ pub enum Tangential {
         gamma_t_eff: f64,
     },
     /// Mindlin: k_t = 8 G* sqrt(R* delta); gamma_t = -2 sqrt(5/6) beta sqrt(k_t m*).
-    Mindlin {
-        /// 8 G* sqrt(R*) [N/m^(3/2)].
-        k_factor: f64,
-        /// -2 sqrt(5/6) beta sqrt(8 G* sqrt(R*) m*).
-        damping_factor: f64,
-    },
+    /// The spring is drum's (rotated into the tangent plane keeping its
+    /// length, Coulomb on the total tangential force), not LIGGGHTS'
+    /// `tangential history` (projected without rescaling, Coulomb on the
+    /// elastic part): the two agree while sticking, differ in sliding.
+    Mindlin(HertzMindlin),
 }
 
 impl Tangential {
@@ -179,21 +170,17 @@ impl Tangential {
                     (k_t, gamma_t)
                 }
             }
-            Tangential::Mindlin {
-                k_factor,
-                damping_factor,
-            } => {
+            Tangential::Mindlin(law) => {
                 if gap >= 0.0 {
                     return (0.0, 0.0);
                 }
-                let root = (-gap).sqrt();
-                let raw = damping_factor * root.sqrt();
+                let raw = law.tangential_damping(-gap);
                 let c_t = if stable {
                     exact_decay_coefficient(raw, TANGENTIAL_MASS_FACTOR * m_eff, dt)
                 } else {
                     raw
                 };
-                (k_factor * root, c_t)
+                (law.tangential_stiffness(-gap), c_t)
             }
         }
     }
@@ -240,20 +227,17 @@ impl ContactLaw {
                 g_star,
                 beta,
             } => {
-                let root_r = c.r_eff.sqrt();
-                let s_n = 2.0 * e_star * root_r;
-                let k_t = 8.0 * g_star * root_r;
+                let law = HertzMindlin {
+                    e_star,
+                    g_star,
+                    r_star: c.r_eff,
+                    m_star: c.m_eff,
+                    beta,
+                };
                 (
-                    Elastic::Hertz {
-                        k_hertz: 4.0 / 3.0 * e_star * root_r,
-                    },
-                    NormalDamping::HertzRestitution {
-                        factor: -2.0 * SQRT_5_6 * beta * (s_n * c.m_eff).sqrt(),
-                    },
-                    Tangential::Mindlin {
-                        k_factor: k_t,
-                        damping_factor: -2.0 * SQRT_5_6 * beta * (k_t * c.m_eff).sqrt(),
-                    },
+                    Elastic::Hertz(law),
+                    NormalDamping::HertzRestitution(law),
+                    Tangential::Mindlin(law),
                 )
             }
         };
@@ -291,7 +275,7 @@ impl ContactLaw {
     pub fn gamma_n_at_contact(&self) -> Option<f64> {
         match self.damping {
             NormalDamping::Constant { gamma_n, .. } => Some(gamma_n),
-            NormalDamping::HertzRestitution { .. } => None,
+            NormalDamping::HertzRestitution(_) => None,
         }
     }
 

@@ -675,9 +675,7 @@ impl Engine {
             }
             let k_t = match law.tangential {
                 super::contact::Tangential::Linear { k_t, .. } => k_t,
-                super::contact::Tangential::Mindlin { k_factor, .. } => {
-                    k_factor * overlap.max(0.0).sqrt()
-                }
+                super::contact::Tangential::Mindlin(l) => l.tangential_stiffness(overlap),
             };
             e + 0.5 * k_t * spring
         };

@@ -31,21 +31,25 @@ pub struct Simulation {
     pub totals: StepTotals,
 }
 
-/// One row of `summary.csv`.
-#[derive(Debug, Clone, PartialEq)]
+/// One row of `summary.csv` (columns and units: `schemas/summary.md`),
+/// written and read back with serde (`io::summary`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RotationRow {
-    /// Rotations since the drum started to turn, N_r.
+    /// Rotations since the drum started to turn.
     pub rotation: f64,
+    /// Rotations since wetting, the paper's N_r (0 before).
+    pub rotation_since_wetting: f64,
     pub step: u64,
     /// Simulated time since the particles were placed [s].
+    #[serde(rename = "time_s")]
     pub time: f64,
+    #[serde(rename = "kinetic_energy_J")]
     pub kinetic_energy: f64,
+    #[serde(rename = "mean_speed_m_per_s")]
     pub mean_speed: f64,
     pub coordination: f64,
     pub surface_angle_deg: f64,
     pub fill_level: f64,
-    /// Rotations since wetting, the paper's N_r (0 before).
-    pub rotation_since_wetting: f64,
     /// Granule size N_g, cumulative accretions N+ and erosions N-.
     pub granule_size: u64,
     pub accretions: u64,
@@ -53,10 +57,14 @@ pub struct RotationRow {
     /// Wet particles outside the granule.
     pub free_wet: u64,
     /// Total particle volume of the granule [m^3].
+    #[serde(rename = "granule_volume_m3")]
     pub granule_volume: f64,
     /// Radius of gyration of the granule's particle centres [m].
+    #[serde(rename = "granule_gyration_radius_m")]
     pub granule_gyration_radius: f64,
     pub state_blake3: String,
+    /// `io::summary::SUMMARY_SCHEMA_VERSION` of the writer.
+    pub schema_version: u32,
 }
 
 #[derive(Debug, Clone)]
@@ -279,6 +287,7 @@ impl Simulation {
             granule_volume: volume,
             granule_gyration_radius: gyration,
             state_blake3: state_blake3(&self.state),
+            schema_version: crate::io::summary::SUMMARY_SCHEMA_VERSION,
         }
     }
 
@@ -293,35 +302,32 @@ impl Simulation {
         mut on_wet: impl FnMut(&WettingReport),
         mut progress: impl FnMut(u64),
     ) -> Result<(), RunError> {
-        self.rotate_with(
-            until_rotation,
-            None,
-            0,
-            &mut |sim, milestone| match milestone {
-                Milestone::Row(row) => on_row(sim, row),
-                Milestone::Wetted(w) => {
-                    on_wet(w);
-                    Ok(())
-                }
-                Milestone::StepCheckpoint | Milestone::Frame => Ok(()),
-            },
-            &mut progress,
-        )
+        let end = self.rotation_step(until_rotation);
+        self.rotate_with(end, None, 0, &mut |sim, milestone| {
+            match milestone {
+                Milestone::Row(row) => on_row(sim, row)?,
+                Milestone::Wetted(w) => on_wet(w),
+                Milestone::Progress => progress(sim.state.step),
+                Milestone::StepCheckpoint | Milestone::Frame => {}
+            }
+            Ok(true)
+        })
     }
 
-    /// [`Self::rotate`] with one callback for every milestone, a
-    /// `Milestone::StepCheckpoint` every `checkpoint_steps` steps since spin-up
-    /// and `frames_per_rotation` evenly spaced `Milestone::Frame`s per rotation.
+    /// Rotates until step `end`, with one callback for every milestone: a
+    /// `Milestone::StepCheckpoint` every `checkpoint_steps` steps since
+    /// spin-up, `frames_per_rotation` evenly spaced `Milestone::Frame`s per
+    /// rotation, a `Milestone::Progress` every health check. The callback
+    /// returns whether to go on: `Ok(false)` stops the run after that
+    /// milestone (early stop: deadline, interruption).
     pub fn rotate_with(
         &mut self,
-        until_rotation: f64,
+        end: u64,
         checkpoint_steps: Option<u64>,
         frames_per_rotation: u64,
-        on: &mut dyn FnMut(&mut Self, Milestone) -> Result<(), RunError>,
-        progress: &mut dyn FnMut(u64),
+        on: &mut dyn FnMut(&mut Self, Milestone) -> Result<bool, RunError>,
     ) -> Result<(), RunError> {
         assert_eq!(self.state.phase, Phase::Rotating);
-        let end = self.rotation_step(until_rotation);
         let wet_step = self
             .params()
             .wetting
@@ -343,7 +349,9 @@ impl Simulation {
             if let Some(ws) = wet_step {
                 if self.state.wetting.is_none() && self.state.step >= ws {
                     let report = self.wet();
-                    on(self, Milestone::Wetted(&report))?;
+                    if !on(self, Milestone::Wetted(&report))? {
+                        return Ok(());
+                    }
                 }
             }
             if self.state.step >= end {
@@ -364,21 +372,28 @@ impl Simulation {
             if let Some(f) = frame_at {
                 target = target.min(f);
             }
+            let mut go_on = true;
             while self.state.step < target {
                 let n = (target - self.state.step).min(HEALTH_CHECK_EVERY);
                 self.run_steps(n)?;
-                progress(self.state.step);
+                if !on(self, Milestone::Progress)? {
+                    go_on = false;
+                    break;
+                }
             }
             if Some(self.state.step) == frame_at {
-                on(self, Milestone::Frame)?;
+                go_on &= on(self, Milestone::Frame)?;
             }
             if self.state.step == boundary {
                 let row = self.row();
-                on(self, Milestone::Row(&row))?;
+                go_on &= on(self, Milestone::Row(&row))?;
                 k += 1.0;
             }
             if Some(self.state.step) == checkpoint_at {
-                on(self, Milestone::StepCheckpoint)?;
+                go_on &= on(self, Milestone::StepCheckpoint)?;
+            }
+            if !go_on {
+                return Ok(());
             }
         }
         Ok(())
@@ -395,4 +410,6 @@ pub enum Milestone<'a> {
     StepCheckpoint,
     /// A trajectory frame is due (before the row and checkpoint of the same step).
     Frame,
+    /// A health check passed (every few hundred steps).
+    Progress,
 }

@@ -102,7 +102,12 @@ fn case_name(path: &Path, root: &Path) -> String {
 
 fn measure_case(case: &Case, root: &Path, work: &Path) -> Result<Measured, String> {
     if let Some(spec) = &case.pair {
-        let run = PairRun::new(spec.clone()).map_err(|e| e.to_string())?;
+        let mut spec = spec.clone();
+        // A base config that is not a preset is a file under the root.
+        if !crate::config::preset_names().contains(&spec.preset.as_str()) {
+            spec.preset = root.join(&spec.preset).to_string_lossy().into_owned();
+        }
+        let run = PairRun::new(spec).map_err(|e| e.to_string())?;
         let rows = run.run()?;
         let mut text = String::from(CSV_HEADER);
         for r in &rows {

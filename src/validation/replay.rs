@@ -1,13 +1,15 @@
 //! Replay: a short drum run with checkpoints, resumed from each checkpoint,
-//! and the same run on other thread counts. Every later `state_blake3` in
-//! `summary.csv` must match the uninterrupted run's. The runs go through the
-//! same code as `drum run` and `drum resume`.
+//! and the same run on other thread counts. Every later `state_blake3` must
+//! match the uninterrupted run's. The runs go through the run API with the
+//! run-directory writer, as `drum run` and `drum resume` do, and the resumes
+//! start from the checkpoint files that writer wrote.
 
 use super::case::ReplaySpec;
-use crate::cli::resume::{self, ResumeArgs};
-use crate::cli::run::{self, OutputArgs, RunArgs};
-use crate::cli::ConfigSource;
 use crate::config;
+use crate::io::checkpoint;
+use crate::io::run_dir;
+use crate::io::run_writer::RunDirWriter;
+use crate::simulation::{CheckpointEvery, Plan, Run, RunOutcome};
 use std::path::{Path, PathBuf};
 
 /// What the replay compared.
@@ -22,43 +24,27 @@ pub struct ReplayOutcome {
     pub thread_mismatches: usize,
 }
 
-/// `rotation -> state_blake3` from a run's summary.csv.
-fn hashes(run: &Path) -> Result<Vec<(String, String)>, String> {
-    let path = run.join("summary.csv");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-    let col = |name: &str| {
-        header
-            .iter()
-            .position(|c| *c == name)
-            .ok_or_else(|| format!("{}: no column {name}", path.display()))
-    };
-    let (r, h) = (col("rotation")?, col("state_blake3")?);
-    Ok(lines
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            (f[r].to_string(), f[h].to_string())
-        })
-        .collect())
+/// `(step, state_blake3)` of every summary row.
+fn hashes(outcome: &RunOutcome) -> Vec<(u64, String)> {
+    outcome
+        .tables
+        .rows
+        .iter()
+        .map(|r| (r.step, r.state_blake3.clone()))
+        .collect()
 }
 
-fn fresh_run(config: &Path, out: &Path, threads: usize, every: Option<&str>) -> Result<(), String> {
-    run::run(RunArgs {
-        source: ConfigSource {
-            config: Some(config.to_path_buf()),
-            preset: None,
-        },
-        rotations: None,
-        seed: None,
-        output: OutputArgs {
-            out: Some(out.to_path_buf()),
-            threads: Some(threads),
-            force: true,
-            checkpoint_every: every.map(str::to_string),
-        },
+/// Runs `plan` on `threads` into `out` (replacing it).
+fn run_into(plan: Plan, out: &Path, threads: usize) -> Result<RunOutcome, String> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| e.to_string())?;
+    pool.install(|| {
+        let run = Run::prepare(plan).map_err(|e| e.to_string())?;
+        let mut writer = RunDirWriter::create(out, true, &run.config, &run.params)?;
+        run.execute(&mut [&mut writer]).map_err(|e| e.to_string())
     })
-    .map_err(|f| f.message)
 }
 
 pub fn run(spec: &ReplaySpec, work: &Path) -> Result<ReplayOutcome, String> {
@@ -67,24 +53,22 @@ pub fn run(spec: &ReplaySpec, work: &Path) -> Result<ReplayOutcome, String> {
         t => t,
     };
     let config = config::load_with_overrides(&spec.preset, &spec.set).map_err(|e| e.to_string())?;
+    let every = CheckpointEvery::parse(&spec.checkpoint_every)
+        .map_err(|e| format!("replay.checkpoint_every: {e}"))?;
     std::fs::create_dir_all(work).map_err(|e| format!("{}: {e}", work.display()))?;
-    let config_path = work.join("replay.toml");
-    let text = toml::to_string(&config).map_err(|e| e.to_string())?;
-    crate::io::write_atomic(&config_path, text.as_bytes()).map_err(|e| e.to_string())?;
 
     let reference = work.join(format!("threads-{}", threads[0]));
-    fresh_run(
-        &config_path,
-        &reference,
-        threads[0],
-        Some(&spec.checkpoint_every),
-    )?;
-    let truth = hashes(&reference)?;
+    let plan = Plan {
+        checkpoint_every: Some(every),
+        ..Plan::pour(config.clone())
+    };
+    let truth = run_into(plan, &reference, threads[0])?;
+    let truth = hashes(&truth);
     let mut outcome = ReplayOutcome::default();
     for &t in &threads[1..] {
         let other = work.join(format!("threads-{t}"));
-        fresh_run(&config_path, &other, t, None)?;
-        let theirs = hashes(&other)?;
+        let theirs = run_into(Plan::pour(config.clone()), &other, t)?;
+        let theirs = hashes(&theirs);
         outcome.thread_rows += truth.len().min(theirs.len());
         outcome.thread_mismatches += truth.iter().zip(&theirs).filter(|(a, b)| a != b).count()
             + truth.len().abs_diff(theirs.len());
@@ -97,20 +81,11 @@ pub fn run(spec: &ReplaySpec, work: &Path) -> Result<ReplayOutcome, String> {
     checkpoints.sort();
     let resume_threads = *threads.last().unwrap_or(&1);
     for ckpt in &checkpoints {
-        let out = resume::default_out(ckpt);
-        resume::run(ResumeArgs {
-            checkpoint: ckpt.clone(),
-            rotations: None,
-            until_rotation: None,
-            output: OutputArgs {
-                out: Some(out.clone()),
-                threads: Some(resume_threads),
-                force: true,
-                checkpoint_every: None,
-            },
-        })
-        .map_err(|f| format!("resume from {}: {}", ckpt.display(), f.message))?;
-        let resumed = hashes(&out)?;
+        let out = run_dir::resumed_out(ckpt);
+        let read = checkpoint::read(ckpt)?;
+        let resumed = run_into(Plan::resume(read), &out, resume_threads)
+            .map_err(|e| format!("resume from {}: {e}", ckpt.display()))?;
+        let resumed = hashes(&resumed);
         outcome.checkpoints += 1;
         outcome.resumed_rows += resumed.len();
         outcome.resumed_mismatches += resumed.iter().filter(|row| !truth.contains(row)).count()

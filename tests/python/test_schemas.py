@@ -59,7 +59,7 @@ def test_checkpoint_has_every_schema_entry(run_dir):
                     assert name in g.attrs, f"{heading}: attribute {name} missing"
                 else:
                     assert name in g, f"{heading}: dataset {name} missing"
-        assert f.attrs["schema_version"] == 1
+        assert f.attrs["schema_version"] == 2
 
 
 def test_trajectory_has_every_schema_entry(run_dir):

@@ -19,6 +19,7 @@
 pub mod capillary_lambert;
 pub mod capillary_richefeu;
 pub mod capillary_willett;
+pub mod hertz_mindlin;
 pub mod lubrication;
 pub mod spring_dashpot;
 

@@ -1,0 +1,543 @@
+//! The run API: one entry point for `drum run`, `drum resume`, the replay
+//! validation, the tests and sweeps.
+//!
+//! A [`Plan`] says where a run starts (a configuration's pour, or a
+//! checkpoint), where it stops (a rotation or a step count, or earlier at a
+//! wall-clock deadline or on an interruption flag) and how often it
+//! checkpoints. [`Run::prepare`] resolves it (nothing written yet),
+//! [`Run::execute`] runs it, reporting to [`Observer`]s, and returns a
+//! [`RunOutcome`] with the hashes and tables. Nothing here parses arguments or
+//! touches a file: the run-directory writer is an observer (`io::run_writer`).
+
+pub mod checkpoint;
+pub mod observer;
+
+pub use checkpoint::{Checkpoint, CheckpointEvery};
+pub use observer::{CheckpointReason, Observer, Progress, Recorder, Tables};
+
+use crate::config::{self, resolve, Config, ConfigError, Params};
+use crate::model::hash::state_blake3;
+use crate::model::Phase;
+use crate::physics::StepTotals;
+use crate::scenario::run::{Milestone, RunError, Simulation};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Where a run starts.
+pub enum Start {
+    /// Pour, settle and spin up the drum of this configuration.
+    Pour(Box<Config>),
+    /// Continue from a checkpoint, bit for bit (its state is verified first).
+    Resume(Box<Checkpoint>),
+}
+
+/// Where a run ends.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Stop {
+    /// The configuration's `run.rotations`.
+    ConfigRotations,
+    /// This rotation, counted from spin-up.
+    AtRotation(f64),
+    /// This many rotations beyond the start (a resume's checkpoint).
+    MoreRotations(f64),
+}
+
+pub struct Plan {
+    pub start: Start,
+    pub stop: Stop,
+    /// Checkpoint cadence; `None` on a resume inherits the checkpoint's.
+    pub checkpoint_every: Option<CheckpointEvery>,
+    /// Stop, with a checkpoint, once the wall clock passes this instant.
+    pub deadline: Option<Instant>,
+    /// Stop, with a checkpoint, once this flag is set (signals).
+    pub interrupt: Option<Arc<AtomicBool>>,
+}
+
+impl Plan {
+    /// A fresh run of `config` to its `run.rotations`, no checkpoints.
+    pub fn pour(config: Config) -> Self {
+        Plan {
+            start: Start::Pour(Box::new(config)),
+            stop: Stop::ConfigRotations,
+            checkpoint_every: None,
+            deadline: None,
+            interrupt: None,
+        }
+    }
+
+    /// A resume of `ckpt` to the configuration's `run.rotations`, inheriting its cadence.
+    pub fn resume(ckpt: Checkpoint) -> Self {
+        Plan {
+            start: Start::Resume(Box::new(ckpt)),
+            stop: Stop::ConfigRotations,
+            checkpoint_every: None,
+            deadline: None,
+            interrupt: None,
+        }
+    }
+}
+
+/// Why a run failed: a configuration it cannot run (exit code 2 at the
+/// command line) or a failure while running (exit code 1).
+#[derive(Debug, Clone, PartialEq)]
+pub enum RunFailure {
+    Config(ConfigError),
+    Run(String),
+}
+
+impl std::fmt::Display for RunFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunFailure::Config(e) => write!(f, "{e}"),
+            RunFailure::Run(e) => f.write_str(e),
+        }
+    }
+}
+
+impl From<ConfigError> for RunFailure {
+    fn from(e: ConfigError) -> Self {
+        RunFailure::Config(e)
+    }
+}
+
+impl From<RunError> for RunFailure {
+    fn from(e: RunError) -> Self {
+        RunFailure::Run(e.0)
+    }
+}
+
+/// Why [`Run::execute`] returned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StopReason {
+    /// The planned rotation was reached.
+    Completed,
+    /// The wall-clock deadline passed; a checkpoint was written.
+    Deadline,
+    /// The interrupt flag was set; a checkpoint was written.
+    Interrupted,
+}
+
+/// What a finished run carries back.
+#[derive(Debug, Clone)]
+pub struct RunOutcome {
+    pub stopped: StopReason,
+    /// `state_blake3` of the final state.
+    pub final_hash: String,
+    pub step: u64,
+    /// Rotations since spin-up at the end.
+    pub rotation: f64,
+    pub tables: Tables,
+    pub totals: StepTotals,
+}
+
+/// Where a resumed run came from.
+#[derive(Debug, Clone)]
+pub struct ResumedFrom {
+    pub step: u64,
+    pub rotation: f64,
+    pub state_blake3: String,
+    pub program_version: String,
+}
+
+/// A prepared run: configuration resolved, state poured or restored.
+pub struct Run {
+    pub config: Config,
+    pub params: Params,
+    pub sim: Simulation,
+    pub tables: Tables,
+    /// The rotation (since spin-up) the run ends at.
+    pub until_rotation: f64,
+    pub checkpoint_every: Option<CheckpointEvery>,
+    pub resumed_from: Option<ResumedFrom>,
+    deadline: Option<Instant>,
+    interrupt: Option<Arc<AtomicBool>>,
+}
+
+impl Run {
+    /// Resolves the plan: the configuration (the checkpoint's, for a
+    /// resume), the initial state, and where the run ends. Writes nothing.
+    pub fn prepare(plan: Plan) -> Result<Run, RunFailure> {
+        let (config, sim, tables, resumed_from, inherited) = match plan.start {
+            Start::Pour(config) => {
+                let config = *config;
+                let params = resolve(&config)?;
+                let sim = Simulation::new(params, config.seed)?;
+                (config, sim, Tables::default(), None, None)
+            }
+            Start::Resume(ckpt) => {
+                let state =
+                    crate::io::checkpoint::verified_state(&ckpt).map_err(RunFailure::Run)?;
+                if state.phase != Phase::Rotating {
+                    return Err(RunFailure::Run(
+                        "the checkpoint was taken before spin-up; resume needs a rotating drum"
+                            .into(),
+                    ));
+                }
+                let config = config::parse(&ckpt.config_toml, "checkpoint config_toml")?;
+                let params = resolve(&config)?;
+                let seed = config.seed;
+                let from = ResumedFrom {
+                    step: ckpt.step,
+                    rotation: ckpt.rotation,
+                    state_blake3: ckpt.state_blake3.clone(),
+                    program_version: ckpt.program_version.clone(),
+                };
+                let tables = Tables {
+                    rows: ckpt.summary,
+                    events: ckpt.events,
+                };
+                let sim = Simulation::from_state(params, state, seed);
+                (config, sim, tables, Some(from), ckpt.checkpoint_every)
+            }
+        };
+        let params = sim.params().clone();
+        let start_rotation = resumed_from.as_ref().map_or(0.0, |r| r.rotation);
+        let until_rotation = match plan.stop {
+            Stop::ConfigRotations => params.rotations,
+            Stop::AtRotation(r) => r,
+            Stop::MoreRotations(r) => start_rotation + r,
+        };
+        if !(until_rotation.is_finite() && until_rotation > start_rotation) {
+            return Err(RunFailure::Config(ConfigError::new(
+                "--until-rotation",
+                format!(
+                    "the run would end at rotation {until_rotation}, not after its start at rotation {start_rotation:.6}"
+                ),
+            )));
+        }
+        Ok(Run {
+            config,
+            params,
+            sim,
+            tables,
+            until_rotation,
+            checkpoint_every: plan.checkpoint_every.or(inherited),
+            resumed_from,
+            deadline: plan.deadline,
+            interrupt: plan.interrupt,
+        })
+    }
+
+    /// Runs to the planned end, reporting to every observer in order.
+    pub fn execute(
+        mut self,
+        observers: &mut [&mut dyn Observer],
+    ) -> Result<RunOutcome, RunFailure> {
+        let result = self.execute_inner(observers);
+        if let Err(e) = &result {
+            for o in observers.iter_mut() {
+                o.failed(&e.to_string());
+            }
+        }
+        result
+    }
+
+    fn execute_inner(
+        &mut self,
+        observers: &mut [&mut dyn Observer],
+    ) -> Result<RunOutcome, RunFailure> {
+        let say = |observers: &mut [&mut dyn Observer], line: &str| {
+            for o in observers.iter_mut() {
+                o.message(line);
+            }
+        };
+        let p = self.params.clone();
+        say(observers, &describe(&p));
+        say(observers, &stability_text(&p));
+        if let Some(w) = &p.wetting {
+            if w.after_rotations >= self.until_rotation && self.sim.state.wetting.is_none() {
+                say(
+                    observers,
+                    &format!(
+                        "note: wetting is due at rotation {} and this run ends at rotation {}: it stays dry",
+                        w.after_rotations, self.until_rotation
+                    ),
+                );
+            }
+        }
+        if let Some(from) = &self.resumed_from {
+            if from.program_version != checkpoint::program_version() {
+                say(
+                    observers,
+                    &format!(
+                        "note: the checkpoint was written by {}; bitwise continuation is promised for the same program version",
+                        from.program_version
+                    ),
+                );
+            }
+        }
+        if self.sim.state.phase == Phase::Settling {
+            let settle = {
+                let obs = &mut *observers;
+                self.sim.settle(|f| {
+                    let pr = Progress {
+                        phase: "settling",
+                        step: 0,
+                        fraction: f.min(1.0),
+                    };
+                    for o in obs.iter_mut() {
+                        o.progress(&pr);
+                    }
+                })?
+            };
+            say(
+                observers,
+                &format!(
+                    "settled after {} steps ({:.4e} s): KE/particle = {:.3e} J, filling level s_f = {:.4} (target {:.2}), surface angle {:.2} deg, coordination {:.3}",
+                    settle.steps, settle.time, settle.ke_per_particle, settle.fill_level, self.config.drum.fill_level, settle.surface_angle_deg, settle.coordination
+                ),
+            );
+            for o in observers.iter_mut() {
+                o.settled(&settle);
+            }
+            self.sim.spin_up();
+        }
+        for o in observers.iter_mut() {
+            o.rotating(&self.sim.state, p.frames_per_rotation)?;
+        }
+        let stopped = self.rotate(observers)?;
+        let outcome = RunOutcome {
+            stopped,
+            final_hash: state_blake3(&self.sim.state),
+            step: self.sim.state.step,
+            rotation: self.sim.state.rotations(p.steps_per_rotation),
+            tables: self.tables.clone(),
+            totals: self.sim.totals,
+        };
+        match stopped {
+            StopReason::Completed => {}
+            StopReason::Deadline => say(
+                observers,
+                &format!(
+                    "stopped at the wall-clock deadline at step {} (rotation {:.6}) with a checkpoint",
+                    outcome.step, outcome.rotation
+                ),
+            ),
+            StopReason::Interrupted => say(
+                observers,
+                &format!(
+                    "interrupted at step {} (rotation {:.6}); checkpoint written",
+                    outcome.step, outcome.rotation
+                ),
+            ),
+        }
+        say(observers, &format!("state_blake3={}", outcome.final_hash));
+        for o in observers.iter_mut() {
+            o.finished(&outcome)?;
+        }
+        Ok(outcome)
+    }
+
+    /// Rotates to `until_rotation`: rows at whole rotations, checkpoints at
+    /// the cadence, frames, wetting; early stop at the deadline or interrupt.
+    fn rotate(&mut self, observers: &mut [&mut dyn Observer]) -> Result<StopReason, RunFailure> {
+        let Run {
+            config,
+            params: p,
+            sim,
+            tables,
+            until_rotation,
+            checkpoint_every,
+            deadline,
+            interrupt,
+            ..
+        } = self;
+        let cadence = *checkpoint_every;
+        let start = sim.state.step;
+        let end = sim.rotation_step(*until_rotation);
+        let wet_at = p.wetting.as_ref().map_or(0.0, |w| w.after_rotations);
+        let (step_cadence, rotation_cadence) = match cadence {
+            Some(CheckpointEvery::Steps(n)) => (Some(n), None),
+            Some(CheckpointEvery::Rotations(n)) => (None, Some(n)),
+            None => (None, None),
+        };
+        let mut stop_early: Option<StopReason> = None;
+        // The milestone callback's own error type is the loop's; the full
+        // failure is kept here.
+        let mut failure: Option<RunFailure> = None;
+        let mut on = |sim: &mut Simulation, milestone: Milestone| -> Result<bool, RunFailure> {
+            match milestone {
+                Milestone::Progress => {
+                    let pr = Progress {
+                        phase: "rotating",
+                        step: sim.state.step,
+                        fraction: (sim.state.step - start) as f64 / (end - start).max(1) as f64,
+                    };
+                    for o in observers.iter_mut() {
+                        o.progress(&pr);
+                    }
+                    if interrupt.as_ref().is_some_and(|f| f.load(Ordering::SeqCst)) {
+                        stop_early = Some(StopReason::Interrupted);
+                    } else if deadline.is_some_and(|d| Instant::now() >= d) {
+                        stop_early = Some(StopReason::Deadline);
+                    }
+                    return Ok(stop_early.is_none());
+                }
+                Milestone::Frame => {
+                    let time = sim.state.step as f64 * p.dt;
+                    for o in observers.iter_mut() {
+                        o.frame(&sim.state, time)?;
+                    }
+                }
+                Milestone::Row(row) => {
+                    tables.rows.push(row.clone());
+                    tables.events.append(&mut sim.events);
+                    let line = row_line(row, sim.state.wetting.is_some());
+                    for o in observers.iter_mut() {
+                        o.message(&line);
+                        o.row(row, tables)?;
+                    }
+                    let whole = row.rotation.round();
+                    if let Some(n) = rotation_cadence {
+                        if sim.rotation_step(whole) == row.step && (whole as u64).is_multiple_of(n)
+                        {
+                            let why = CheckpointReason::Rotation(whole as u64);
+                            checkpoint(sim, p, config, tables, cadence, observers, why)?;
+                        }
+                    }
+                }
+                Milestone::StepCheckpoint => {
+                    let why = CheckpointReason::Steps(sim.state.step - sim.state.spin_start_step);
+                    checkpoint(sim, p, config, tables, cadence, observers, why)?;
+                }
+                Milestone::Wetted(w) => {
+                    let line = format!(
+                        "wetted at rotation {:.3}: seed probe radius {:.4e} m holds {} particles, {} free wet particles; initial granule (bridge-connected) {}",
+                        wet_at, w.probe_radius, w.seed, w.free_wet, w.granule_size
+                    );
+                    for o in observers.iter_mut() {
+                        o.message(&line);
+                        o.wetted(w);
+                    }
+                }
+            }
+            Ok(true)
+        };
+        let result = sim.rotate_with(
+            end,
+            step_cadence,
+            p.frames_per_rotation,
+            &mut |sim, milestone| {
+                on(sim, milestone).map_err(|e| {
+                    let text = e.to_string();
+                    failure = Some(e);
+                    RunError(text)
+                })
+            },
+        );
+        if let Some(f) = failure {
+            return Err(f);
+        }
+        result?;
+        match stop_early {
+            Some(reason) => {
+                let why = CheckpointReason::Stop;
+                checkpoint(sim, p, config, tables, cadence, observers, why)?;
+                Ok(reason)
+            }
+            None => Ok(StopReason::Completed),
+        }
+    }
+}
+
+/// Takes the simulation's pending events into the tables and hands a
+/// checkpoint of the current state to every observer.
+fn checkpoint(
+    sim: &mut Simulation,
+    params: &Params,
+    config: &Config,
+    tables: &mut Tables,
+    cadence: Option<CheckpointEvery>,
+    observers: &mut [&mut dyn Observer],
+    why: CheckpointReason,
+) -> Result<(), RunFailure> {
+    tables.events.append(&mut sim.events);
+    let ckpt = Checkpoint::new(
+        &sim.state,
+        params,
+        config,
+        &tables.rows,
+        &tables.events,
+        cadence,
+    )
+    .map_err(RunFailure::Run)?;
+    for o in observers.iter_mut() {
+        o.checkpoint(&ckpt, why)?;
+    }
+    Ok(())
+}
+
+/// The log line of one summary row.
+fn row_line(row: &crate::scenario::run::RotationRow, wet: bool) -> String {
+    let granule = if wet {
+        format!(
+            ", N_r {:.3}: N_g {} (N+ {}, N- {}), free wet {}",
+            row.rotation_since_wetting,
+            row.granule_size,
+            row.accretions,
+            row.erosions,
+            row.free_wet
+        )
+    } else {
+        String::new()
+    };
+    format!(
+        "rotation {:.3}: step {} KE {:.4e} J, <v> {:.4e} m/s, z {:.3}, beta {:.2} deg, s_f {:.3}{granule}, state_blake3 {}",
+        row.rotation, row.step, row.kinetic_energy, row.mean_speed, row.coordination,
+        row.surface_angle_deg, row.fill_level, row.state_blake3
+    )
+}
+
+/// The set-up report: particles and drum.
+pub fn describe(p: &Params) -> String {
+    let counts: Vec<String> = p
+        .classes
+        .iter()
+        .map(|c| format!("{} x {:.3e} m", c.count, c.diameter))
+        .collect();
+    format!(
+        "particles: {} ({}), <d> = {:.4e} m\ndrum: d_c = {:.4e} m, L = {:.4e} m, {} sides, omega = {:.4} rad/s, period {:.5e} s = {:.0} steps",
+        p.n_particles(),
+        counts.join(", "),
+        p.d_mean,
+        p.drum.diameter,
+        p.drum.length,
+        p.drum.sides,
+        p.drum.omega,
+        p.drum.period,
+        p.steps_per_rotation
+    )
+}
+
+/// The start-up report: collision time and stability ratios.
+pub fn stability_text(p: &Params) -> String {
+    let s = crate::physics::stability::report(p);
+    let ts = &s.time_scales;
+    let regime = |x: f64| {
+        if x < 1.0 {
+            "explicit"
+        } else {
+            "stiff: exact pair decay"
+        }
+    };
+    format!(
+        "time step dt = {:.4e} s; smallest-pair collision time t_c = {:.4e} s (t_c/dt = {:.2})\n\
+         stability: sqrt(k_n/m_eff) dt = {:.3} (limit 2), sqrt(k_t/m_t) dt = {:.3} (limit 2), omega dt = {:.3e} rad\n\
+         damping: gamma_n dt/m_eff = {:.3} ({}), gamma_t dt/m_t = {:.3} ({}), lubrication at contact c dt/m_eff = {:.3} ({}); stability sum bound {:.3} (limit 0.9) -> guard {}",
+        p.dt,
+        ts.collision_time_min,
+        ts.collision_time_min / p.dt,
+        ts.normal_spring_ratio,
+        ts.tangential_spring_ratio,
+        ts.omega_dt,
+        s.normal_damping_ratio,
+        regime(s.normal_damping_ratio),
+        s.tangential_damping_ratio,
+        regime(s.tangential_damping_ratio),
+        s.lubrication_damping_ratio,
+        regime(s.lubrication_damping_ratio),
+        s.damping_guard_bound,
+        if s.damping_guard { "can act" } else { "cannot act" },
+    )
+}
