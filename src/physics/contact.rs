@@ -45,7 +45,7 @@ use super::laws::capillary_richefeu::Richefeu;
 use super::laws::capillary_willett::Willett;
 use super::laws::hertz_mindlin::HertzMindlin;
 use super::laws::lubrication::Lubrication;
-use super::laws::spring_dashpot::{clipped_normal_force, tangential_force};
+use super::laws::spring_dashpot::{clipped_normal_force, elastic_force, tangential_force};
 use super::laws::{Capillary, NormalLaw};
 use crate::config::resolve::{PairCoefficients, PairLaw};
 use crate::config::schema::CapillaryLaw;
@@ -70,7 +70,7 @@ impl Elastic {
             return 0.0;
         }
         match *self {
-            Elastic::Hooke { k_n } => -k_n * gap,
+            Elastic::Hooke { k_n } => elastic_force(k_n, gap),
             Elastic::Hertz(law) => law.normal_elastic_force(-gap),
         }
     }

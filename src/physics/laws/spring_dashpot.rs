@@ -10,25 +10,15 @@
 //! capped by Coulomb at mu f_n, eq. (3); when the cap bites, xi is reset to the
 //! value consistent with the capped force (LAMMPS' `history` convention).
 
-use super::{NormalLaw, NormalResponse};
 use crate::model::Vec3;
 
-#[derive(Debug, Clone, Copy)]
-pub struct SpringDashpot {
-    pub k_n: f64,
-    pub gamma_n: f64,
-}
-
-impl NormalLaw for SpringDashpot {
-    fn normal(&self, gap: f64) -> NormalResponse {
-        if gap < 0.0 {
-            NormalResponse {
-                force: -self.k_n * gap,
-                damping: self.gamma_n,
-            }
-        } else {
-            NormalResponse::default()
-        }
+/// The elastic part of eq. (2): k_n delta at overlap delta = -gap > 0, else 0 [N].
+#[inline(always)]
+pub fn elastic_force(k_n: f64, gap: f64) -> f64 {
+    if gap < 0.0 {
+        -k_n * gap
+    } else {
+        0.0
     }
 }
 
@@ -89,14 +79,8 @@ mod tests {
 
     #[test]
     fn normal_law_matches_eq_2() {
-        let law = SpringDashpot {
-            k_n: 100.0,
-            gamma_n: 5e-5,
-        };
-        let r = law.normal(-1e-7);
-        assert_eq!(r.force, 100.0 * 1e-7);
-        assert_eq!(r.damping, 5e-5);
-        assert_eq!(law.normal(1e-9), NormalResponse::default());
+        assert_eq!(elastic_force(100.0, -1e-7), 100.0 * 1e-7);
+        assert_eq!(elastic_force(100.0, 1e-9), 0.0);
         // Separating fast: the dashpot would pull; the clipped force is zero.
         assert_eq!(clipped_normal_force(1e-5, 5e-5, 1.0), 0.0);
         assert_eq!(clipped_normal_force(1e-5, 5e-5, -0.1), 1e-5 + 5e-6);
