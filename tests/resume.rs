@@ -98,7 +98,9 @@ fn every_per_particle_field_reaches_the_hash_and_the_checkpoint() {
             "perturbing particles/{name} left the hash unchanged"
         );
         let path = dir.join(format!("{name}.h5"));
-        let ckpt = checkpoint::Checkpoint::new(&state, &params, &c, &[], &[], None).unwrap();
+        let ckpt =
+            checkpoint::Checkpoint::new(&state, &params, &c, &[], &[], None, Default::default())
+                .unwrap();
         checkpoint::write(&path, &ckpt).unwrap();
         let back = checkpoint::read(&path).unwrap();
         assert!(

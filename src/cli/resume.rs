@@ -25,6 +25,10 @@ pub struct ResumeArgs {
     /// Rotation (counted from spin-up) to run to; default: the config's run.rotations.
     #[arg(long)]
     pub until_rotation: Option<f64>,
+    /// Continue at this time step [s] (convergence studies): step counters
+    /// are rescaled so that time is continuous; nothing else changes.
+    #[arg(long)]
+    pub dt: Option<f64>,
     #[command(flatten)]
     pub output: OutputArgs,
 }
@@ -72,8 +76,17 @@ pub fn run(args: ResumeArgs) -> Result<(), Failure> {
         ckpt.rotation,
         ckpt.state_blake3
     );
+    if let Some(dt) = args.dt {
+        if !(dt.is_finite() && dt > 0.0 && dt <= 1.0) {
+            return Err(Failure {
+                message: format!("`--dt`: value {dt} is out of the allowed range (0, 1] s"),
+                code: 2,
+            });
+        }
+    }
     let plan = Plan {
         stop,
+        new_dt: args.dt,
         checkpoint_every: args.output.cadence()?,
         ..Plan::resume(ckpt)
     };

@@ -13,6 +13,7 @@ use crate::model::state::{
 };
 use crate::model::State;
 use crate::model::Vec3;
+use crate::physics::GuardTally;
 pub use crate::simulation::checkpoint::Checkpoint;
 use crate::simulation::CheckpointEvery;
 use hdf5_metno as hdf5;
@@ -199,6 +200,9 @@ pub fn write(path: &Path, ckpt: &Checkpoint) -> Result<(), String> {
         if let Some(every) = ckpt.checkpoint_every {
             put_str(&g, "checkpoint_every", &every.to_string())?;
         }
+        put_scalar(&g, "guard_contact_steps", ckpt.guard.contact_steps)?;
+        put_scalar(&g, "guard_scaled_steps", ckpt.guard.scaled_steps)?;
+        put_scalar(&g, "guard_min_scale", ckpt.guard.min_scale)?;
         file.flush().map_err(h5err("flush"))?;
     }
     std::fs::rename(&tmp, path)
@@ -232,7 +236,7 @@ fn table<T: serde::de::DeserializeOwned>(
     let text = String::from_utf8(bytes).map_err(|_| format!("dataset `{name}` is not UTF-8"))?;
     let text = if version == 1 {
         let header = if name.ends_with("summary_csv") {
-            summary::SUMMARY_COLUMNS.join(",")
+            summary::SUMMARY_COLUMNS_V2.join(",")
         } else {
             summary::EVENT_COLUMNS.join(",")
         };
@@ -317,6 +321,14 @@ pub fn read(path: &Path) -> Result<Checkpoint, String> {
         rotation: get_scalar(&file, "rotation")?,
         summary: table(&file, "writers/summary_csv", version)?,
         events: table(&file, "writers/events_csv", version)?,
+        guard: match file.group("writers") {
+            Ok(g) if g.attr("guard_contact_steps").is_ok() => GuardTally {
+                contact_steps: get_scalar(&g, "guard_contact_steps")?,
+                scaled_steps: get_scalar(&g, "guard_scaled_steps")?,
+                min_scale: get_scalar(&g, "guard_min_scale")?,
+            },
+            _ => GuardTally::default(),
+        },
         checkpoint_every: match file
             .group("writers")
             .and_then(|g| g.attr("checkpoint_every"))

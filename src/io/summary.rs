@@ -47,7 +47,32 @@ pub fn read_csv<T: DeserializeOwned>(path: &Path) -> Result<Vec<T>, String> {
 }
 
 /// Column names of `summary.csv`, in order.
-pub const SUMMARY_COLUMNS: [&str; 17] = [
+pub const SUMMARY_COLUMNS: [&str; 20] = [
+    "rotation",
+    "rotation_since_wetting",
+    "step",
+    "time_s",
+    "kinetic_energy_J",
+    "mean_speed_m_per_s",
+    "coordination",
+    "surface_angle_deg",
+    "fill_level",
+    "granule_size",
+    "accretions",
+    "erosions",
+    "free_wet",
+    "granule_volume_m3",
+    "granule_gyration_radius_m",
+    "state_blake3",
+    "bridges_per_particle",
+    "guard_scaled_fraction",
+    "guard_min_scale",
+    "schema_version",
+];
+
+/// The columns of summary schema version 2 (checkpoint schema 1), which
+/// lacked the guard and bridge columns.
+pub const SUMMARY_COLUMNS_V2: [&str; 17] = [
     "rotation",
     "rotation_since_wetting",
     "step",
@@ -111,6 +136,9 @@ mod tests {
             granule_volume: 1e-12,
             granule_gyration_radius: 2e-5,
             state_blake3: "ab".repeat(32),
+            bridges_per_particle: 1.25,
+            guard_scaled_fraction: 0.5,
+            guard_min_scale: 0.125,
             schema_version: SUMMARY_SCHEMA_VERSION,
         };
         let text = summary_csv(std::slice::from_ref(&row)).unwrap();

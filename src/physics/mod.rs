@@ -10,4 +10,4 @@ pub mod step;
 
 pub use contact::{ContactModel, NormalParts};
 pub use damping::DampingTreatment;
-pub use step::{Engine, PhaseTimes, StepReport, StepTotals};
+pub use step::{Engine, GuardTally, PhaseTimes, StepReport, StepTotals};

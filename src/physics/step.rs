@@ -65,6 +65,12 @@ pub struct StepReport {
     pub bridges_changed: bool,
     /// The stability guard scaled at least one contact this step.
     pub guard_acted: bool,
+    /// Interacting pairs this step (touching or bridged).
+    pub contacts: u64,
+    /// Pairs whose coefficients the guard scaled this step.
+    pub scaled: u64,
+    /// The smallest guard scale applied this step (1 when none).
+    pub min_scale: f64,
 }
 
 /// Running totals of step reports (for `drum bench` and the run log).
@@ -82,6 +88,47 @@ impl StepTotals {
         self.times += r.times;
         self.rebuilds += r.rebuilt as u64;
         self.guarded_steps += r.guard_acted as u64;
+    }
+}
+
+/// What the stability guard did over a span of steps (one rotation in
+/// `summary.csv`): a numerical treatment that changes the model, so it is
+/// reported, never silent. Integer counts and a minimum, so the tally does
+/// not depend on the order it is summed in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GuardTally {
+    /// Interacting pair-steps (touching or bridged pairs, summed over steps).
+    pub contact_steps: u64,
+    /// Pair-steps whose coefficients the guard scaled.
+    pub scaled_steps: u64,
+    /// The smallest scale applied (1 when none).
+    pub min_scale: f64,
+}
+
+impl Default for GuardTally {
+    fn default() -> Self {
+        GuardTally {
+            contact_steps: 0,
+            scaled_steps: 0,
+            min_scale: 1.0,
+        }
+    }
+}
+
+impl GuardTally {
+    pub fn add(&mut self, r: &StepReport) {
+        self.contact_steps += r.contacts;
+        self.scaled_steps += r.scaled;
+        self.min_scale = self.min_scale.min(r.min_scale);
+    }
+
+    /// Fraction of interacting pair-steps the guard scaled.
+    pub fn scaled_fraction(&self) -> f64 {
+        if self.contact_steps == 0 {
+            0.0
+        } else {
+            self.scaled_steps as f64 / self.contact_steps as f64
+        }
     }
 }
 
@@ -254,7 +301,10 @@ impl Engine {
 
     /// Advances the state by one time step (the passes of the module doc).
     pub fn step(&mut self, state: &mut State) -> StepReport {
-        let mut report = StepReport::default();
+        let mut report = StepReport {
+            min_scale: 1.0,
+            ..Default::default()
+        };
         let mut clock = Instant::now();
         let lap = |clock: &mut Instant| {
             let now = Instant::now();
@@ -270,13 +320,13 @@ impl Engine {
             report.rebuilt = true;
         }
         report.times.neighbours = lap(&mut clock);
-        self.pair_forces(state);
+        report.contacts = self.pair_forces(state);
         report.times.pair_forces = lap(&mut clock);
         let exceeded = self.stability_sums(state);
         report.times.walls_and_sums = lap(&mut clock);
         report.bridges_changed = self.bridges_changed(state);
         report.guard_acted = exceeded;
-        self.guard_and_commit(state, exceeded);
+        (report.scaled, report.min_scale) = self.guard_and_commit(state, exceeded);
         report.times.rescale_and_commit = lap(&mut clock);
         self.gather_walls_and_kick(state, true);
         report.times.gather_and_kick = lap(&mut clock);
@@ -290,9 +340,9 @@ impl Engine {
         let history = state.contacts.history.clone();
         let walls = state.walls.clone();
         self.detect_walls(state);
-        self.pair_forces(state);
+        let _ = self.pair_forces(state);
         let exceeded = self.stability_sums(state);
-        self.guard_and_commit(state, exceeded);
+        let _ = self.guard_and_commit(state, exceeded);
         self.gather_walls_and_kick(state, false);
         state.contacts.history = history;
         state.walls = walls;
@@ -448,8 +498,9 @@ impl Engine {
     }
 
     /// Pass 3: every candidate pair's force with unscaled coefficients, each
-    /// into its own slot, with its next history and stability share.
-    fn pair_forces(&mut self, state: &State) {
+    /// into its own slot, with its next history and stability share; returns
+    /// the number of interacting (touching or bridged) pairs.
+    fn pair_forces(&mut self, state: &State) -> u64 {
         let model = &self.model;
         let treatment = self.damping_treatment;
         let p = &state.particles;
@@ -467,12 +518,14 @@ impl Engine {
             .zip(work.pair_force.par_iter_mut())
             .zip(work.pair_next.par_iter_mut())
             .zip(work.pair_share.par_iter_mut())
-            .for_each(|((((&[i, j], hist), force), next), share)| {
+            .map(|((((&[i, j], hist), force), next), share)| {
                 let r = pair_at(model, p, i as usize, j as usize, hist, 1.0, treatment);
                 *force = r.force;
                 *next = r.history();
                 *share = r.share;
-            });
+                u64::from(r.share > 0.0)
+            })
+            .sum()
     }
 
     /// Pass 4: the stability sums s_i of the particles at risk (facet
@@ -526,7 +579,8 @@ impl Engine {
 
     /// Pass 5: where a stability sum exceeds its limit, the pair is
     /// recomputed with scaled coefficients; the pair history is committed.
-    fn guard_and_commit(&mut self, state: &mut State, exceeded: bool) {
+    /// Returns how many pairs were scaled and the smallest scale.
+    fn guard_and_commit(&mut self, state: &mut State, exceeded: bool) -> (u64, f64) {
         let State {
             particles: p,
             contacts,
@@ -536,7 +590,7 @@ impl Engine {
         if !exceeded {
             // No coefficient is scaled: pass 3's history is final.
             std::mem::swap(&mut contacts.history, &mut work.pair_next);
-            return;
+            return (0, 1.0);
         }
         let model = &self.model;
         let treatment = self.damping_treatment;
@@ -548,17 +602,23 @@ impl Engine {
             .zip(contacts.history.par_iter_mut())
             .zip(work.pair_force.par_iter_mut())
             .zip(work.pair_next.par_iter())
-            .for_each(|(((&[i, j], hist), force), next)| {
+            .map(|(((&[i, j], hist), force), next)| {
                 let (i, j) = (i as usize, j as usize);
                 let scale = damping::guard_scale(sums[i], sums[j]);
                 if scale < 1.0 {
                     let r = pair_at(model, p, i, j, hist, scale, treatment);
                     *force = r.force;
                     *hist = r.history();
+                    // Only pairs that interact are changed by their scale.
+                    if r.share > 0.0 {
+                        return (1, scale);
+                    }
                 } else {
                     *hist = *next;
                 }
-            });
+                (0, 1.0)
+            })
+            .reduce(|| (0, 1.0), |a, b| (a.0 + b.0, a.1.min(b.1)))
     }
 
     /// Pass 6: per particle, gravity plus its pairs' forces in pair order,

@@ -5,7 +5,7 @@ use crate::granule::{self, GranuleEvent};
 use crate::model::hash::state_blake3;
 use crate::model::{Phase, State};
 use crate::observe::{self, surface};
-use crate::physics::{Engine, StepTotals};
+use crate::physics::{Engine, GuardTally, StepTotals};
 use crate::scenario::wetting::{self, WettingReport};
 
 #[derive(Debug)]
@@ -29,6 +29,9 @@ pub struct Simulation {
     pub seed: u64,
     /// What the steps so far did (times per pass, rebuilds, guarded steps).
     pub totals: StepTotals,
+    /// What the stability guard did since the last summary row (reported in
+    /// the next row, then reset; carried by checkpoints).
+    pub guard: GuardTally,
 }
 
 /// One row of `summary.csv` (columns and units: `schemas/summary.md`),
@@ -63,8 +66,24 @@ pub struct RotationRow {
     #[serde(rename = "granule_gyration_radius_m")]
     pub granule_gyration_radius: f64,
     pub state_blake3: String,
+    /// Live capillary bridges per particle, 2 N_bridges / N (NaN in rows
+    /// read from files older than schema 3).
+    #[serde(default = "unknown")]
+    pub bridges_per_particle: f64,
+    /// Fraction of interacting pair-steps since the last row whose
+    /// coefficients the stability guard scaled (`physics::damping`).
+    #[serde(default = "unknown")]
+    pub guard_scaled_fraction: f64,
+    /// The smallest guard scale since the last row (1: the guard did not act).
+    #[serde(default = "unknown")]
+    pub guard_min_scale: f64,
     /// `io::summary::SUMMARY_SCHEMA_VERSION` of the writer.
     pub schema_version: u32,
+}
+
+/// A column that older files do not have.
+fn unknown() -> f64 {
+    f64::NAN
 }
 
 #[derive(Debug, Clone)]
@@ -90,6 +109,7 @@ impl Simulation {
             events: Vec::new(),
             seed,
             totals: StepTotals::default(),
+            guard: GuardTally::default(),
         })
     }
 
@@ -102,6 +122,7 @@ impl Simulation {
             events: Vec::new(),
             seed,
             totals: StepTotals::default(),
+            guard: GuardTally::default(),
         }
     }
 
@@ -118,6 +139,7 @@ impl Simulation {
             for _ in 0..chunk {
                 let report = self.engine.step(&mut self.state);
                 self.totals.add(&report);
+                self.guard.add(&report);
                 if report.bridges_changed && self.state.wetting.is_some() {
                     self.track_granule();
                 }
@@ -287,6 +309,17 @@ impl Simulation {
             granule_volume: volume,
             granule_gyration_radius: gyration,
             state_blake3: state_blake3(&self.state),
+            bridges_per_particle: 2.0
+                * self
+                    .state
+                    .contacts
+                    .history
+                    .iter()
+                    .filter(|h| h.bridge)
+                    .count() as f64
+                / self.state.particles.len() as f64,
+            guard_scaled_fraction: self.guard.scaled_fraction(),
+            guard_min_scale: self.guard.min_scale,
             schema_version: crate::io::summary::SUMMARY_SCHEMA_VERSION,
         }
     }
@@ -386,6 +419,7 @@ impl Simulation {
             }
             if self.state.step == boundary {
                 let row = self.row();
+                self.guard = GuardTally::default();
                 go_on &= on(self, Milestone::Row(&row))?;
                 k += 1.0;
             }

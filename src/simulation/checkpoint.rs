@@ -6,6 +6,7 @@ use crate::granule::GranuleEvent;
 use crate::model::hash::state_blake3;
 use crate::model::snapshot::Snapshot;
 use crate::model::State;
+use crate::physics::GuardTally;
 use crate::scenario::run::RotationRow;
 
 /// The complete state of a run at one step: the canonical state, the
@@ -28,6 +29,9 @@ pub struct Checkpoint {
     pub events: Vec<GranuleEvent>,
     /// The cadence the run checkpointed at; a resume inherits it.
     pub checkpoint_every: Option<CheckpointEvery>,
+    /// The stability guard's tally since the last summary row (a writer
+    /// cursor, not physics: the next row reports it).
+    pub guard: GuardTally,
 }
 
 /// The program name and version written into checkpoints.
@@ -43,6 +47,7 @@ impl Checkpoint {
         summary: &[RotationRow],
         events: &[GranuleEvent],
         checkpoint_every: Option<CheckpointEvery>,
+        guard: GuardTally,
     ) -> Result<Self, String> {
         Ok(Checkpoint {
             snapshot: Snapshot::from_state(state),
@@ -56,6 +61,7 @@ impl Checkpoint {
             summary: summary.to_vec(),
             events: events.to_vec(),
             checkpoint_every,
+            guard,
         })
     }
 }

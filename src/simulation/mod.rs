@@ -52,6 +52,9 @@ pub struct Plan {
     pub deadline: Option<Instant>,
     /// Stop, with a checkpoint, once this flag is set (signals).
     pub interrupt: Option<Arc<AtomicBool>>,
+    /// A resume continues at this time step [s] instead of the checkpoint's
+    /// (the convergence studies); nothing else of the physics changes.
+    pub new_dt: Option<f64>,
 }
 
 impl Plan {
@@ -63,6 +66,7 @@ impl Plan {
             checkpoint_every: None,
             deadline: None,
             interrupt: None,
+            new_dt: None,
         }
     }
 
@@ -74,6 +78,7 @@ impl Plan {
             checkpoint_every: None,
             deadline: None,
             interrupt: None,
+            new_dt: None,
         }
     }
 }
@@ -150,6 +155,8 @@ pub struct Run {
     pub until_rotation: f64,
     pub checkpoint_every: Option<CheckpointEvery>,
     pub resumed_from: Option<ResumedFrom>,
+    /// `(old dt, new dt)` when a resume changed the time step.
+    pub dt_change: Option<(f64, f64)>,
     deadline: Option<Instant>,
     interrupt: Option<Arc<AtomicBool>>,
 }
@@ -158,6 +165,7 @@ impl Run {
     /// Resolves the plan: the configuration (the checkpoint's, for a
     /// resume), the initial state, and where the run ends. Writes nothing.
     pub fn prepare(plan: Plan) -> Result<Run, RunFailure> {
+        let mut dt_change = None;
         let (config, sim, tables, resumed_from, inherited) = match plan.start {
             Start::Pour(config) => {
                 let config = *config;
@@ -174,7 +182,14 @@ impl Run {
                             .into(),
                     ));
                 }
-                let config = config::parse(&ckpt.config_toml, "checkpoint config_toml")?;
+                let mut config = config::parse(&ckpt.config_toml, "checkpoint config_toml")?;
+                let mut state = state;
+                if let Some(new_dt) = plan.new_dt {
+                    let old_dt = resolve(&config)?.dt;
+                    config.time.dt = Some(new_dt);
+                    rescale_steps(&mut state, old_dt / new_dt);
+                    dt_change = Some((old_dt, new_dt));
+                }
                 let params = resolve(&config)?;
                 let seed = config.seed;
                 let from = ResumedFrom {
@@ -187,7 +202,12 @@ impl Run {
                     rows: ckpt.summary,
                     events: ckpt.events,
                 };
-                let sim = Simulation::from_state(params, state, seed);
+                let mut sim = Simulation::from_state(params, state, seed);
+                sim.guard = ckpt.guard;
+                if dt_change.is_some() {
+                    // The carried forces used the old dt's damping coefficients.
+                    sim.engine.initial_forces(&mut sim.state);
+                }
                 (config, sim, tables, Some(from), ckpt.checkpoint_every)
             }
         };
@@ -214,6 +234,7 @@ impl Run {
             until_rotation,
             checkpoint_every: plan.checkpoint_every.or(inherited),
             resumed_from,
+            dt_change,
             deadline: plan.deadline,
             interrupt: plan.interrupt,
         })
@@ -255,6 +276,16 @@ impl Run {
                     ),
                 );
             }
+        }
+        if let Some((old, new)) = self.dt_change {
+            say(
+                observers,
+                &format!(
+                    "time step changed on resume: dt {old:.6e} s -> {new:.6e} s (ratio {:.6}); step counters rescaled to the new dt (step {}), forces recomputed; every other parameter is the checkpoint's",
+                    old / new,
+                    self.sim.state.step
+                ),
+            );
         }
         if let Some(from) = &self.resumed_from {
             if from.program_version != checkpoint::program_version() {
@@ -460,6 +491,7 @@ fn checkpoint(
         &tables.rows,
         &tables.events,
         cadence,
+        sim.guard,
     )
     .map_err(RunFailure::Run)?;
     for o in observers.iter_mut() {
@@ -487,6 +519,18 @@ fn row_line(row: &crate::scenario::run::RotationRow, wet: bool) -> String {
         row.rotation, row.step, row.kinetic_energy, row.mean_speed, row.coordination,
         row.surface_angle_deg, row.fill_level, row.state_blake3
     )
+}
+
+/// Rescales the step counters of `state` by `ratio` = old dt / new dt, so
+/// that times (drum angle, rotations, time since wetting) are continuous at
+/// the new dt: exact for integer ratios, within half a new step otherwise.
+fn rescale_steps(state: &mut crate::model::State, ratio: f64) {
+    let scale = |s: u64| (s as f64 * ratio).round() as u64;
+    state.step = scale(state.step);
+    state.spin_start_step = scale(state.spin_start_step);
+    if let Some(w) = state.wetting.as_mut() {
+        w.step = scale(w.step);
+    }
 }
 
 /// The set-up report: particles and drum.
