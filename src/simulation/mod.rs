@@ -184,8 +184,8 @@ impl Run {
                 }
                 let mut config = config::parse(&ckpt.config_toml, "checkpoint config_toml")?;
                 let mut state = state;
-                if let Some(new_dt) = plan.new_dt {
-                    let old_dt = resolve(&config)?.dt;
+                let old_dt = resolve(&config)?.dt;
+                if let Some(new_dt) = plan.new_dt.filter(|&d| d != old_dt) {
                     config.time.dt = Some(new_dt);
                     rescale_steps(&mut state, old_dt / new_dt);
                     dt_change = Some((old_dt, new_dt));
