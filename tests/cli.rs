@@ -43,32 +43,50 @@ fn out_of_range_values_name_key_value_and_range() {
         (
             "count = 1000",
             "count = 1",
-            vec!["particles.count", "1", "[2, 10000000]"],
+            vec!["particles.count", "value 1 ", "[2, 10000000]"],
         ),
         (
             "size_ratio = 3.0",
             "size_ratio = 40.0",
-            vec!["particles.size_ratio", "40", "[1, 20]"],
+            vec!["particles.size_ratio", "value 40.0 ", "[1, 20]"],
         ),
         (
             "froude = 0.5",
             "froude = -1.0",
-            vec!["drum.froude", "-1", "(0, 10]"],
+            vec!["drum.froude", "value -1.0 ", "[0.0001, 10]"],
         ),
         (
             "restitution = 0.1",
             "restitution = 1.5",
-            vec!["contact.restitution", "1.5", "(0, 1]"],
+            vec!["contact.restitution", "value 1.5 ", "(0, 1]"],
         ),
         (
             "friction = 0.5",
             "friction = -0.2",
-            vec!["contact.friction", "-0.2", "[0, 10]"],
+            vec!["contact.friction", "value -0.2 ", "[0, 10]"],
         ),
         (
             "rotations = 3.0",
             "rotations = 0.0",
-            vec!["run.rotations", "0", "(0, 1000000]"],
+            vec!["run.rotations", "value 0.0 ", "(0, 1000000]"],
+        ),
+        // Denormal values no run can honour (a rotation period of 1e162 s,
+        // NaN forces) are outside the ranges.
+        (
+            "froude = 0.5",
+            "froude = 5e-324",
+            vec!["drum.froude", "value 5e-324 ", "[0.0001, 10]"],
+        ),
+        (
+            "density = 3500.0",
+            "density = 5e-324",
+            vec!["particles.density", "value 5e-324 ", "[1, 100000]"],
+        ),
+        // Metres typed into the micrometre key.
+        (
+            "d_min_um = 1000.0",
+            "d_min_um = 1e-3",
+            vec!["particles.d_min_um", "value 0.001 ", "[0.1, 100000]"],
         ),
     ];
     for (from, to, needles) in cases {

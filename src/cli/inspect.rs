@@ -71,6 +71,12 @@ pub fn run(args: InspectArgs) -> Result<(), Failure> {
     if args.verify {
         checkpoint::verified_state(&ckpt).map_err(Failure::runtime)?;
         println!("verified: the stored state hashes to state_blake3");
+        match &ckpt.config_blake3 {
+            Some(_) => println!("verified: the stored config_toml hashes to config_blake3"),
+            None => println!(
+                "note: schema version 1 stores no config_blake3; the configuration is not covered"
+            ),
+        }
     }
     Ok(())
 }

@@ -87,6 +87,7 @@ pub fn run(args: ResumeArgs) -> Result<(), Failure> {
     let plan = Plan {
         stop,
         new_dt: args.dt,
+        interrupt: Some(super::run::interrupt_flag()?),
         checkpoint_every: args.output.cadence()?,
         ..Plan::resume(ckpt)
     };

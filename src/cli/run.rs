@@ -2,9 +2,11 @@
 
 use super::{thread_pool, ConfigSource, Failure};
 use crate::io::run_writer::RunDirWriter;
-use crate::simulation::{CheckpointEvery, Observer, Plan, Progress, Run, RunFailure};
+use crate::simulation::{CheckpointEvery, Observer, Plan, Progress, Run, RunFailure, StopReason};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 use std::time::Instant;
 
 #[derive(clap::Args)]
@@ -143,8 +145,29 @@ impl Observer for ConsoleProgress {
     }
 }
 
+/// Exit status of a run stopped by SIGTERM, SIGINT or SIGUSR1 after writing
+/// its checkpoint (EX_TEMPFAIL: resume it).
+pub const EXIT_INTERRUPTED: u8 = 75;
+/// Exit status when a second signal arrives before the checkpoint is written.
+pub const EXIT_SECOND_SIGNAL: i32 = 130;
+
+/// A flag set by the first SIGTERM, SIGINT or SIGUSR1; a second one exits
+/// at once with [`EXIT_SECOND_SIGNAL`].
+pub fn interrupt_flag() -> Result<Arc<AtomicBool>, Failure> {
+    use signal_hook::consts::{SIGINT, SIGTERM, SIGUSR1};
+    let flag = Arc::new(AtomicBool::new(false));
+    for sig in [SIGTERM, SIGINT, SIGUSR1] {
+        signal_hook::flag::register_conditional_shutdown(sig, EXIT_SECOND_SIGNAL, flag.clone())
+            .and_then(|_| signal_hook::flag::register(sig, flag.clone()))
+            .map_err(|e| Failure::runtime(format!("cannot install the signal handlers: {e}")))?;
+    }
+    Ok(flag)
+}
+
 /// Executes a prepared run into `dir` on `threads`, with the console
-/// progress display and `header` as the log's first line.
+/// progress display and `header` as the log's first line. A failure names
+/// the last good checkpoint; an interrupted run exits with
+/// [`EXIT_INTERRUPTED`] after its checkpoint.
 pub fn execute_into(
     run: Run,
     dir: &Path,
@@ -157,8 +180,38 @@ pub fn execute_into(
     let mut console = ConsoleProgress::new(run.params.n_particles());
     writer.set_echo(console.echo());
     writer.log(&header);
-    pool.install(|| run.execute(&mut [&mut writer, &mut console]))?;
-    Ok(())
+    let result = pool.install(|| run.execute(&mut [&mut writer, &mut console]));
+    let last = writer.last_checkpoint.clone();
+    match result {
+        Ok(outcome) if outcome.stopped == StopReason::Completed => Ok(()),
+        Ok(outcome) => {
+            let path = last.map_or("(none)".to_string(), |p| p.display().to_string());
+            Err(Failure {
+                message: format!(
+                    "{} at step {} (rotation {:.6}); checkpoint {path}; continue with `drum resume {path}`",
+                    if outcome.stopped == StopReason::Interrupted {
+                        "interrupted by a signal"
+                    } else {
+                        "stopped at the deadline"
+                    },
+                    outcome.step,
+                    outcome.rotation
+                ),
+                code: EXIT_INTERRUPTED,
+            })
+        }
+        Err(e) => {
+            let mut f = Failure::from(e);
+            f.message = match last {
+                Some(p) => format!("{}; last good checkpoint: {}", f.message, p.display()),
+                None => format!(
+                    "{}; no checkpoint was written (use --checkpoint-every)",
+                    f.message
+                ),
+            };
+            Err(f)
+        }
+    }
 }
 
 pub fn run(args: RunArgs) -> Result<(), Failure> {
@@ -174,6 +227,7 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
     let name = config.name.clone();
     let plan = Plan {
         checkpoint_every,
+        interrupt: Some(interrupt_flag()?),
         ..Plan::pour(config)
     };
     let run = pool.install(|| Run::prepare(plan))?;

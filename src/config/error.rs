@@ -36,7 +36,7 @@ pub fn check_range(key: &str, value: f64, lo: f64, hi: f64) -> Result<f64, Confi
     } else {
         Err(ConfigError::new(
             key,
-            format!("value {value} is out of the allowed range [{lo}, {hi}]"),
+            format!("value {value:?} is out of the allowed range [{lo}, {hi}]"),
         ))
     }
 }
@@ -48,7 +48,7 @@ pub fn check_open_low(key: &str, value: f64, lo: f64, hi: f64) -> Result<f64, Co
     } else {
         Err(ConfigError::new(
             key,
-            format!("value {value} is out of the allowed range ({lo}, {hi}]"),
+            format!("value {value:?} is out of the allowed range ({lo}, {hi}]"),
         ))
     }
 }

@@ -214,6 +214,9 @@ pub fn damping_ratio_for_restitution(e: f64) -> f64 {
     -l / (PI * PI + l * l).sqrt()
 }
 
+/// Most steps a configuration may ask for (see the check in [`resolve`]).
+pub const MAX_RUN_STEPS: f64 = 1e11;
+
 /// beta = ln e / sqrt(ln^2 e + pi^2) of the Hertz-Mindlin dashpots (0 for e = 1).
 pub fn hertz_beta(e: f64) -> f64 {
     if e >= 1.0 {
@@ -260,11 +263,11 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
         ));
     }
     let alpha = check_range("particles.size_ratio", p.size_ratio, 1.0, 20.0)?;
-    let density = check_open_low("particles.density", p.density, 0.0, 1e5)?;
+    let density = check_range("particles.density", p.density, 1.0, 1e5)?;
     let d_min = match (p.d_min_um, p.d_mean_um) {
-        (Some(d), None) => check_open_low("particles.d_min_um", d, 0.0, 1e6)? * 1e-6,
+        (Some(d), None) => check_range("particles.d_min_um", d, 0.1, 1e5)? * 1e-6,
         (None, Some(dm)) => {
-            let dm = check_open_low("particles.d_mean_um", dm, 0.0, 1e6)? * 1e-6;
+            let dm = check_range("particles.d_mean_um", dm, 0.1, 1e5)? * 1e-6;
             dm * (1.0 + alpha) / (2.0 * alpha)
         }
         _ => {
@@ -308,8 +311,8 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
 
     // Drum.
     let dc = &config.drum;
-    let froude = check_open_low("drum.froude", dc.froude, 0.0, 10.0)?;
-    let gravity = check_open_low("drum.gravity", dc.gravity, 0.0, 1000.0)?;
+    let froude = check_range("drum.froude", dc.froude, 1e-4, 10.0)?;
+    let gravity = check_range("drum.gravity", dc.gravity, 1e-3, 1000.0)?;
     let sides = dc.sides;
     if !(6..=1024).contains(&sides) {
         return Err(ConfigError::new(
@@ -321,7 +324,7 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
     let aspect = check_range("drum.length_to_diameter", dc.length_to_diameter, 0.05, 20.0)?;
     let packing = check_range("drum.packing_fraction", dc.packing_fraction, 0.1, 0.74)?;
     let (diameter, sized_from_fill) = match dc.diameter {
-        Some(d) => (check_open_low("drum.diameter", d, 0.0, 100.0)?, false),
+        Some(d) => (check_range("drum.diameter", d, 1e-5, 100.0)?, false),
         None => {
             let bulk = solid_volume / packing;
             let r3 = bulk / (2.0 * aspect * segment_area_fraction(fill));
@@ -329,7 +332,7 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
         }
     };
     let length = match dc.length {
-        Some(l) => check_open_low("drum.length", l, 0.0, 100.0)?,
+        Some(l) => check_range("drum.length", l, 1e-5, 100.0)?,
         None => aspect * diameter,
     };
     if diameter < 4.0 * d_max || length < 2.0 * d_max {
@@ -376,10 +379,10 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
         ContactModel::Linear => {
             refuse("contact.youngs_modulus", c.youngs_modulus)?;
             refuse("contact.poisson_ratio", c.poisson_ratio)?;
-            let k_n = check_open_low(
+            let k_n = check_range(
                 "contact.k_n",
                 need("contact.k_n", c.k_n, &model_why)?,
-                0.0,
+                1e-6,
                 1e12,
             )?;
             let k_t = check_range(
@@ -487,10 +490,10 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
                     "contact.model = \"hertz_mindlin\" takes its damping from contact.restitution; remove contact.damping or set it to \"restitution\"",
                 ));
             }
-            let y = check_open_low(
+            let y = check_range(
                 "contact.youngs_modulus",
                 need("contact.youngs_modulus", c.youngs_modulus, &model_why)?,
-                0.0,
+                1e3,
                 1e13,
             )?;
             let nu = check_range(
@@ -541,12 +544,12 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
     let collision_time_min = smallest.collision_time(impact_speed);
     let t = &config.time;
     let dt = match t.dt {
-        Some(dt) => check_open_low("time.dt", dt, 0.0, 1.0)?,
+        Some(dt) => check_range("time.dt", dt, 1e-12, 1.0)?,
         None => {
-            check_open_low(
+            check_range(
                 "time.dt_per_collision_time",
                 t.dt_per_collision_time,
-                0.0,
+                1e-4,
                 0.5,
             )? * collision_time_min
         }
@@ -554,20 +557,19 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
     let liquid = match &config.liquid {
         None => None,
         Some(l) => {
-            let gs = check_open_low("liquid.surface_tension", l.surface_tension, 0.0, 10.0)?;
+            let gs = check_range("liquid.surface_tension", l.surface_tension, 0.0, 10.0)?;
             let theta = check_range("liquid.contact_angle_deg", l.contact_angle_deg, 0.0, 89.0)?
                 .to_radians();
             let eta = check_range("liquid.viscosity", l.viscosity, 0.0, 1e3)?;
-            let w = check_open_low("liquid.liquid_content", l.liquid_content, 0.0, 1.0)?;
-            let c_lambda = check_open_low(
+            let w = check_range("liquid.liquid_content", l.liquid_content, 1e-6, 1.0)?;
+            let c_lambda = check_range(
                 "liquid.decay_length_prefactor",
                 l.decay_length_prefactor,
-                0.0,
+                1e-3,
                 100.0,
             )?;
             let asperity =
-                check_open_low("liquid.asperity_per_d_min", l.asperity_per_d_min, 0.0, 1.0)?
-                    * d_min;
+                check_range("liquid.asperity_per_d_min", l.asperity_per_d_min, 1e-8, 1.0)? * d_min;
             let mut bridge_volumes = Vec::with_capacity(nc * nc);
             for a in 0..nc {
                 for b in 0..nc {
@@ -682,6 +684,21 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
         ));
     }
     let mean_mass = total_mass / n as f64;
+    // The most steps a run of this configuration can take (settling at its
+    // longest, then the rotations): refused above MAX_RUN_STEPS, which no
+    // machine finishes (10^11 steps of 5000 particles at 10^7 particle-steps
+    // per second is 1.6 years).
+    let max_steps = (settle_max * fall_time + rotations * period) / dt;
+    if max_steps.is_nan() || max_steps > MAX_RUN_STEPS {
+        return Err(ConfigError::new(
+            "time.dt",
+            format!(
+                "value {dt:.3e} s needs up to {max_steps:.3e} steps ({:.3e} per rotation, run.rotations = {rotations}, settling up to {:.3e} s), over the limit {MAX_RUN_STEPS:.0e}: check the units of particles.d_min_um / d_mean_um (micrometres), time.dt and drum.froude",
+                period / dt,
+                settle_max * fall_time
+            ),
+        ));
+    }
 
     Ok(Params {
         classes,

@@ -6,7 +6,7 @@
 //! same HDF5 library).
 
 use super::summary;
-use crate::model::hash::state_blake3;
+use crate::model::hash::{state_blake3, state_blake3_v1};
 use crate::model::snapshot::Snapshot;
 use crate::model::state::{
     FieldVisitor, FieldVisitorMut, Flat, ParticleValue, Particles, Scalar, WetState,
@@ -150,6 +150,7 @@ pub fn write(path: &Path, ckpt: &Checkpoint) -> Result<(), String> {
         put_scalar(&file, "rotation", ckpt.rotation)?;
         put_scalar(&file, "n_particles", s.particles.len() as u64)?;
         put_str(&file, "config_toml", &ckpt.config_toml)?;
+        put_str(&file, "config_blake3", &config_blake3(&ckpt.config_toml))?;
 
         let g = group(&file, "scenario")?;
         put_scalar(&g, "phase", s.phase)?;
@@ -314,6 +315,16 @@ pub fn read(path: &Path) -> Result<Checkpoint, String> {
     Ok(Checkpoint {
         snapshot,
         config_toml: get_str(&file, "config_toml")?,
+        config_blake3: if file.attr("config_blake3").is_ok() {
+            Some(get_str(&file, "config_blake3")?)
+        } else if version >= 2 {
+            return Err(format!(
+                "{}: attribute `config_blake3` is missing (schema version {version} writes it)",
+                path.display()
+            ));
+        } else {
+            None
+        },
         program_version: get_str(&file, "program_version")?,
         state_blake3: get_str(&file, "state_blake3")?,
         step: get_scalar(&file, "step")?,
@@ -350,11 +361,25 @@ pub fn read(path: &Path) -> Result<Checkpoint, String> {
 pub fn verified_state(ckpt: &Checkpoint) -> Result<State, String> {
     let state = ckpt.snapshot.to_state()?;
     let hash = state_blake3(&state);
-    if hash != ckpt.state_blake3 {
+    if hash != ckpt.state_blake3 && state_blake3_v1(&state) != ckpt.state_blake3 {
         return Err(format!(
             "state_blake3 mismatch: stored {}, recomputed {hash}: the checkpoint is corrupted",
             ckpt.state_blake3
         ));
     }
+    if let Some(stored) = &ckpt.config_blake3 {
+        let recomputed = config_blake3(&ckpt.config_toml);
+        if &recomputed != stored {
+            return Err(format!(
+                "config_blake3 mismatch: stored {stored}, recomputed {recomputed} over the stored config_toml: the checkpoint's parameters were changed or damaged"
+            ));
+        }
+    }
     Ok(state)
+}
+
+/// blake3 over the configuration text a checkpoint carries: every parameter
+/// the next steps read is resolved from it, so verifying it covers them.
+pub fn config_blake3(config_toml: &str) -> String {
+    blake3::hash(config_toml.as_bytes()).to_hex().to_string()
 }

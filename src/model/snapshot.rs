@@ -63,7 +63,11 @@ impl Snapshot {
             wetting: state.wetting,
             particles,
             contact_ids: active.iter().map(|(k, _)| *k).collect(),
-            contact_spring: active.iter().map(|(_, h)| h.spring).collect(),
+            // Signs of zero normalised, as in the hash (`hash.rs`).
+            contact_spring: active
+                .iter()
+                .map(|(_, h)| h.spring.map(super::hash::canonical_zero))
+                .collect(),
             contact_bridge: active.iter().map(|(_, h)| h.bridge).collect(),
             ..Default::default()
         };

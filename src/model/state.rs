@@ -9,8 +9,9 @@ pub trait ParticleValue: Copy + Default + PartialEq + Send + Sync + std::fmt::De
     const COLUMNS: usize;
     /// The scalar type of its file column.
     const SCALAR: Scalar;
-    /// Appends the canonical little-endian encoding (`hash::canonical_bytes`).
-    fn put_le(&self, buf: &mut Vec<u8>);
+    /// Appends the little-endian encoding (`hash::canonical_bytes`); with
+    /// `zero_sign_free`, -0.0 is written as +0.0 (encoding version 2).
+    fn put_le(&self, buf: &mut Vec<u8>, zero_sign_free: bool);
     /// The values as file columns, row-major.
     fn flatten(values: &[Self]) -> Flat;
     /// The values from file columns; `None` if the length or a value is not
@@ -37,9 +38,9 @@ pub enum Flat {
 impl ParticleValue for Vec3 {
     const COLUMNS: usize = 3;
     const SCALAR: Scalar = Scalar::F64;
-    fn put_le(&self, buf: &mut Vec<u8>) {
+    fn put_le(&self, buf: &mut Vec<u8>, zero_sign_free: bool) {
         for c in self.iter() {
-            buf.extend_from_slice(&c.to_le_bytes());
+            c.put_le(buf, zero_sign_free);
         }
     }
     fn flatten(values: &[Self]) -> Flat {
@@ -61,8 +62,9 @@ impl ParticleValue for Vec3 {
 impl ParticleValue for f64 {
     const COLUMNS: usize = 1;
     const SCALAR: Scalar = Scalar::F64;
-    fn put_le(&self, buf: &mut Vec<u8>) {
-        buf.extend_from_slice(&self.to_le_bytes());
+    fn put_le(&self, buf: &mut Vec<u8>, zero_sign_free: bool) {
+        let x = if zero_sign_free { self + 0.0 } else { *self };
+        buf.extend_from_slice(&x.to_le_bytes());
     }
     fn flatten(values: &[Self]) -> Flat {
         Flat::F64(values.to_vec())
@@ -81,7 +83,7 @@ impl ParticleValue for f64 {
 impl ParticleValue for u8 {
     const COLUMNS: usize = 1;
     const SCALAR: Scalar = Scalar::U8;
-    fn put_le(&self, buf: &mut Vec<u8>) {
+    fn put_le(&self, buf: &mut Vec<u8>, _zero_sign_free: bool) {
         buf.push(*self);
     }
     fn flatten(values: &[Self]) -> Flat {
@@ -101,7 +103,7 @@ impl ParticleValue for u8 {
 impl ParticleValue for bool {
     const COLUMNS: usize = 1;
     const SCALAR: Scalar = Scalar::U8;
-    fn put_le(&self, buf: &mut Vec<u8>) {
+    fn put_le(&self, buf: &mut Vec<u8>, _zero_sign_free: bool) {
         buf.push(*self as u8);
     }
     fn flatten(values: &[Self]) -> Flat {
@@ -182,9 +184,9 @@ macro_rules! define_particles {
                 self.id = permuted(&self.id, perm);
             }
 
-            /// Appends storage particle `i`'s fields to `buf`, canonical encoding.
-            pub fn put_particle_le(&self, i: usize, buf: &mut Vec<u8>) {
-                $(self.$name[i].put_le(buf);)*
+            /// Appends storage particle `i`'s fields to `buf` (`ParticleValue::put_le`).
+            pub fn put_particle_le(&self, i: usize, buf: &mut Vec<u8>, zero_sign_free: bool) {
+                $(self.$name[i].put_le(buf, zero_sign_free);)*
             }
 
             /// Calls `v` with every per-particle field (not the id).

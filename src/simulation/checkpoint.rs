@@ -17,6 +17,9 @@ use crate::scenario::run::RotationRow;
 pub struct Checkpoint {
     pub snapshot: Snapshot,
     pub config_toml: String,
+    /// blake3 of `config_toml` (`None` when read from a file of schema
+    /// version 1, which did not store it).
+    pub config_blake3: Option<String>,
     pub program_version: String,
     pub state_blake3: String,
     pub step: u64,
@@ -49,10 +52,12 @@ impl Checkpoint {
         checkpoint_every: Option<CheckpointEvery>,
         guard: GuardTally,
     ) -> Result<Self, String> {
+        let config_toml =
+            toml::to_string(config).map_err(|e| format!("cannot encode the config: {e}"))?;
         Ok(Checkpoint {
             snapshot: Snapshot::from_state(state),
-            config_toml: toml::to_string(config)
-                .map_err(|e| format!("cannot encode the config: {e}"))?,
+            config_blake3: Some(blake3::hash(config_toml.as_bytes()).to_hex().to_string()),
+            config_toml,
             program_version: program_version(),
             state_blake3: state_blake3(state),
             step: state.step,

@@ -63,7 +63,12 @@ pub struct DrumAngleSpec {
     #[serde(default)]
     pub set: toml::Table,
     pub seeds: Vec<u64>,
-    /// Rotations after spin-up.
+    /// Continue from this checkpoint (relative to the repository root; a
+    /// rotating drum of `preset`, its config and seed the checkpoint's own)
+    /// instead of pouring, settling and spinning up: then `seeds` is that
+    /// one seed, `set` must be empty, and the run goes on to `rotations`.
+    pub checkpoint: Option<String>,
+    /// Rotations after spin-up (the run ends there).
     pub rotations: f64,
     /// Rotations [from, to] over which angles are averaged (the steady flow).
     pub window: [f64; 2],
@@ -95,11 +100,56 @@ pub enum Compare {
     SeedMeans,
 }
 
+/// How a scalar check's `tolerance` bounds ours - reference.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ToleranceKind {
+    /// |ours - reference| <= tolerance.
     Absolute,
+    /// |ours - reference| <= tolerance |reference|.
     Relative,
+    /// One-sided: reference - tolerance <= ours <= reference (e.g. the last
+    /// gap sampled before a rupture distance, on a grid of step `tolerance`).
+    Below,
+    /// One-sided: reference <= ours <= reference + tolerance.
+    Above,
+}
+
+impl ToleranceKind {
+    /// The allowed range (lower, upper) of ours - reference, in the
+    /// quantity's units.
+    pub fn bounds(self, tolerance: f64, reference: f64) -> (f64, f64) {
+        match self {
+            ToleranceKind::Absolute => (-tolerance, tolerance),
+            ToleranceKind::Relative => {
+                let t = tolerance * reference.abs();
+                (-t, t)
+            }
+            ToleranceKind::Below => (-tolerance, 0.0),
+            ToleranceKind::Above => (0.0, tolerance),
+        }
+    }
+
+    /// Whether the kind bounds one side only.
+    pub fn one_sided(self) -> bool {
+        matches!(self, ToleranceKind::Below | ToleranceKind::Above)
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            ToleranceKind::Absolute => "abs",
+            ToleranceKind::Relative => "rel",
+            ToleranceKind::Below => "below",
+            ToleranceKind::Above => "above",
+        }
+    }
+}
+
+/// A check passes when ours is finite and ours - reference lies in
+/// `bounds` = (lower, upper), both ends included.
+pub fn within(ours: f64, reference: f64, bounds: (f64, f64)) -> bool {
+    let d = ours - reference;
+    ours.is_finite() && d >= bounds.0 && d <= bounds.1
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -168,6 +218,14 @@ impl Case {
                     "{}: check {:?} needs exactly one of `reference` and `reference_value`",
                     path.display(),
                     c.quantity
+                ));
+            }
+            if c.tolerance_kind.one_sided() && c.compare != Compare::Scalar {
+                return Err(format!(
+                    "{}: check {:?}: tolerance_kind = {:?} applies to compare = \"scalar\" only",
+                    path.display(),
+                    c.quantity,
+                    c.tolerance_kind.name()
                 ));
             }
             if !(c.tolerance.is_finite() && c.tolerance >= 0.0) {

@@ -1,24 +1,62 @@
 //! The dynamic free-surface angle of a dry drum over several seeds: pour,
 //! settle, spin up, and sample beta every `sample_every_s` seconds of rotation,
-//! as `validation/yade/drum_surface_angle.py` does in YADE.
+//! as `validation/yade/drum_surface_angle.py` does in YADE. Or, for the quick
+//! form, continue one seed's rotating drum from a stored checkpoint and sample
+//! from there.
 
 use super::case::DrumAngleSpec;
 use crate::config::{self, resolve};
+use crate::io::checkpoint;
+use crate::model::state::Phase;
 use crate::observe::surface;
 use crate::scenario::run::Simulation;
+use std::path::Path;
 
 /// One sample: rotations since spin-up and beta [deg].
 pub type Sample = (f64, f64);
 
+/// A rotating drum continued from `path`, after checking that the
+/// checkpoint is the drum `spec` describes: `preset` with `seed` (only
+/// `run.rotations`, where the run that wrote it stopped, may differ).
+pub fn from_checkpoint(spec: &DrumAngleSpec, path: &Path, seed: u64) -> Result<Simulation, String> {
+    let at = |e: String| format!("drum_surface_angle.checkpoint {}: {e}", path.display());
+    if !spec.set.is_empty() {
+        return Err(at("a continued drum runs the checkpoint's own config: leave `set` empty".into()));
+    }
+    let ckpt = checkpoint::read(path).map_err(at)?;
+    let state = checkpoint::verified_state(&ckpt).map_err(at)?;
+    if state.phase != Phase::Rotating {
+        return Err(at("taken before spin-up; the angle needs a rotating drum".into()));
+    }
+    let config = config::parse(&ckpt.config_toml, "checkpoint config_toml").map_err(|e| at(e.to_string()))?;
+    let mut expected = config::load_with_overrides(&spec.preset, &spec.set).map_err(|e| e.to_string())?;
+    expected.seed = seed;
+    expected.run.rotations = config.run.rotations;
+    if config != expected {
+        return Err(at(format!(
+            "its config is not preset {:?} with seed {seed} (seed {}, name {:?}): regenerate it (validation/README.md)",
+            spec.preset, config.seed, config.name
+        )));
+    }
+    let params = resolve(&config).map_err(|e| at(e.to_string()))?;
+    Ok(Simulation::from_state(params, state, seed))
+}
+
 /// The angle series of one seed.
 pub fn run_seed(spec: &DrumAngleSpec, seed: u64) -> Result<Vec<Sample>, String> {
-    let mut config =
-        config::load_with_overrides(&spec.preset, &spec.set).map_err(|e| e.to_string())?;
-    config.seed = seed;
-    let params = resolve(&config).map_err(|e| e.to_string())?;
-    let mut sim = Simulation::new(params, seed).map_err(|e| e.0)?;
-    sim.settle(|_| ()).map_err(|e| e.0)?;
-    sim.spin_up();
+    let mut sim = match &spec.checkpoint {
+        Some(path) => from_checkpoint(spec, Path::new(path), seed)?,
+        None => {
+            let mut config =
+                config::load_with_overrides(&spec.preset, &spec.set).map_err(|e| e.to_string())?;
+            config.seed = seed;
+            let params = resolve(&config).map_err(|e| e.to_string())?;
+            let mut sim = Simulation::new(params, seed).map_err(|e| e.0)?;
+            sim.settle(|_| ()).map_err(|e| e.0)?;
+            sim.spin_up();
+            sim
+        }
+    };
     let prm = sim.params().clone();
     let every = (spec.sample_every_s / prm.dt).round() as u64;
     if every == 0 {
@@ -28,6 +66,13 @@ pub fn run_seed(spec: &DrumAngleSpec, seed: u64) -> Result<Vec<Sample>, String> 
         ));
     }
     let end = sim.rotation_step(spec.rotations);
+    if end <= sim.state.step {
+        return Err(format!(
+            "drum_surface_angle.rotations: value {} is not after the start, rotation {:.4}",
+            spec.rotations,
+            sim.state.rotations(prm.steps_per_rotation)
+        ));
+    }
     let mut samples = Vec::new();
     while sim.state.step + every <= end {
         sim.run_steps(every).map_err(|e| e.0)?;

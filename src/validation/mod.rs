@@ -12,7 +12,7 @@ pub mod report;
 
 use crate::analysis::fit::{self, Model};
 use crate::scenario::pair::{PairRun, CSV_HEADER};
-use case::{Case, Check, Compare, ToleranceKind};
+use case::{Case, Check, Compare};
 use measure::CurveWindow;
 use reference::Table;
 use std::path::{Path, PathBuf};
@@ -25,8 +25,12 @@ pub struct CheckResult {
     pub quantity: String,
     pub ours: f64,
     pub reference: f64,
-    /// The allowed |ours - reference|, in the quantity's units.
+    /// The tolerance in the quantity's units: the allowed |ours - reference|,
+    /// or for a one-sided kind the width of the allowed range.
     pub tolerance: f64,
+    /// The allowed range of ours - reference [lower, upper], in the quantity's units.
+    pub lower: f64,
+    pub upper: f64,
     /// How the tolerance was stated in the case (e.g. "1e-6 relative").
     pub tolerance_text: String,
     pub pass: bool,
@@ -141,10 +145,20 @@ fn measure_case(case: &Case, root: &Path, work: &Path) -> Result<Measured, Strin
         return Ok(Measured::Scalars(s));
     }
     if let Some(spec) = &case.drum_surface_angle {
+        let mut spec = spec.clone();
+        if let Some(c) = &spec.checkpoint {
+            if spec.seeds.len() != 1 {
+                return Err(format!(
+                    "drum_surface_angle.seeds: a run continued from a checkpoint has one seed, the checkpoint's; {} given",
+                    spec.seeds.len()
+                ));
+            }
+            spec.checkpoint = Some(root.join(c).to_string_lossy().into_owned());
+        }
         let mut means = Vec::new();
         std::fs::create_dir_all(work).map_err(|e| format!("{}: {e}", work.display()))?;
         for &seed in &spec.seeds {
-            let samples = drum_angle::run_seed(spec, seed)?;
+            let samples = drum_angle::run_seed(&spec, seed)?;
             drum_angle::write_samples(&work.join(format!("seed{seed}.csv")), &samples)?;
             means.push(drum_angle::window_mean(&samples, spec.window)?);
         }
@@ -205,26 +219,50 @@ fn check(
     } else {
         format!("reference {}", c.reference.join(", "))
     };
-    let (ours, reference, tolerance, tolerance_text) = match (c.compare, measured) {
+    let (ours, reference, bounds, tolerance_text) = match (c.compare, measured) {
+        (Compare::Scalar, Measured::Seeds(seeds)) => {
+            // A drum case: the mean over our seeds against the mean over the
+            // reference files' window means (or `reference_value`).
+            let spec = case
+                .drum_surface_angle
+                .as_ref()
+                .ok_or("per-seed values need a drum case")?;
+            let ours_seeds = per_seed(seeds, &c.quantity)?;
+            let (ours, _) = drum_angle::mean_and_std(ours_seeds);
+            let reference = match c.reference_value {
+                Some(v) => v,
+                None => {
+                    let theirs = reference_window_means(&refs, ref_name, spec.window)?;
+                    detail.push_str(&format!(
+                        "; reference per file [{}], their mean",
+                        fmt_values(&theirs)
+                    ));
+                    drum_angle::mean_and_std(&theirs).0
+                }
+            };
+            detail.push_str(&format!(
+                "; ours per seed [{}], their mean; window rotations {:?}",
+                fmt_values(ours_seeds),
+                spec.window
+            ));
+            let bounds = c.tolerance_kind.bounds(c.tolerance, reference);
+            let text = format!("{:.3e} {}", c.tolerance, c.tolerance_kind.name());
+            (ours, reference, bounds, text)
+        }
         (Compare::Scalar, _) => {
             let ours = match measured {
                 Measured::Series(s) => measure::series_scalar(s, &c.quantity)?,
                 Measured::Scalars(s) => lookup(s, &c.quantity)?,
-                Measured::Seeds(_) => return Err("use compare = \"seed_means\" for seeds".into()),
+                Measured::Seeds(_) => unreachable!("matched above"),
             };
             let reference = match (c.reference_value, refs.first()) {
                 (Some(v), _) => v,
                 (None, Some(t)) => reference_scalar(t, ref_name)?,
                 (None, None) => unreachable!("Case::read requires a reference"),
             };
-            let (tol, text) = match c.tolerance_kind {
-                ToleranceKind::Absolute => (c.tolerance, format!("{:.3e} abs", c.tolerance)),
-                ToleranceKind::Relative => (
-                    c.tolerance * reference.abs(),
-                    format!("{:.3e} rel", c.tolerance),
-                ),
-            };
-            (ours, reference, tol, text)
+            let bounds = c.tolerance_kind.bounds(c.tolerance, reference);
+            let text = format!("{:.3e} {}", c.tolerance, c.tolerance_kind.name());
+            (ours, reference, bounds, text)
         }
         (Compare::Curve, Measured::Series(s)) => {
             let table = refs.first().ok_or("a curve check needs a reference file")?;
@@ -251,54 +289,42 @@ fn check(
             (
                 dev,
                 0.0,
-                c.tolerance,
+                (-c.tolerance, c.tolerance),
                 format!("{:.3e} of scale", c.tolerance),
             )
         }
         (Compare::SeedMeans, Measured::Seeds(seeds)) => {
-            let ours_seeds = &seeds
-                .iter()
-                .find(|(q, _)| *q == c.quantity)
-                .ok_or_else(|| format!("no per-seed quantity {:?}", c.quantity))?
-                .1;
+            let ours_seeds = per_seed(seeds, &c.quantity)?;
             let spec = case
                 .drum_surface_angle
                 .as_ref()
                 .ok_or("seed means need a drum case")?;
-            let theirs: Vec<f64> = refs
-                .iter()
-                .map(|t| {
-                    let r = t.column("rotation")?;
-                    let b = t.column(ref_name)?;
-                    let samples: Vec<(f64, f64)> = r.into_iter().zip(b).collect();
-                    drum_angle::window_mean(&samples, spec.window)
-                })
-                .collect::<Result<_, String>>()?;
+            let theirs = reference_window_means(&refs, ref_name, spec.window)?;
             let (m_a, s_a) = drum_angle::mean_and_std(ours_seeds);
             let (m_b, s_b) = drum_angle::mean_and_std(&theirs);
             let se = (s_a * s_a / ours_seeds.len() as f64 + s_b * s_b / theirs.len() as f64).sqrt();
-            let fmt = |v: &[f64]| {
-                v.iter()
-                    .map(|x| format!("{x:.2}"))
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            };
             detail.push_str(&format!(
                 "; ours per seed [{}] (std {s_a:.2}), reference per seed [{}] (std {s_b:.2}); window rotations {:?}",
-                fmt(ours_seeds),
-                fmt(&theirs),
+                fmt_values(ours_seeds),
+                fmt_values(&theirs),
                 spec.window
             ));
             (
                 m_a,
                 m_b,
-                c.tolerance * se,
+                (-c.tolerance * se, c.tolerance * se),
                 format!("{} std. errors", c.tolerance),
             )
         }
         (kind, _) => return Err(format!("compare = {kind:?} does not fit this scenario")),
     };
-    let pass = (ours - reference).abs() <= tolerance && ours.is_finite();
+    let pass = case::within(ours, reference, bounds);
+    // Symmetric: the half-width; one-sided: the width.
+    let tolerance = if bounds.0 == -bounds.1 {
+        bounds.1
+    } else {
+        bounds.1 - bounds.0
+    };
     Ok(CheckResult {
         case: case_name.to_string(),
         tier: case.tier.name().to_string(),
@@ -306,11 +332,42 @@ fn check(
         ours,
         reference,
         tolerance,
+        lower: bounds.0,
+        upper: bounds.1,
         tolerance_text,
         pass,
         detail,
         why: c.why.clone(),
     })
+}
+
+/// Our per-seed values of `quantity`.
+fn per_seed<'a>(seeds: &'a [(String, Vec<f64>)], quantity: &str) -> Result<&'a [f64], String> {
+    seeds
+        .iter()
+        .find(|(q, _)| q == quantity)
+        .map(|(_, v)| v.as_slice())
+        .ok_or_else(|| format!("no per-seed quantity {quantity:?}"))
+}
+
+/// Each reference file's mean of column `name` over the rotation window.
+fn reference_window_means(refs: &[Table], name: &str, window: [f64; 2]) -> Result<Vec<f64>, String> {
+    if refs.is_empty() {
+        return Err("a drum check needs reference files or `reference_value`".into());
+    }
+    refs.iter()
+        .map(|t| {
+            let samples: Vec<(f64, f64)> = t.column("rotation")?.into_iter().zip(t.column(name)?).collect();
+            drum_angle::window_mean(&samples, window).map_err(|e| format!("{}: {e}", t.path.display()))
+        })
+        .collect()
+}
+
+fn fmt_values(v: &[f64]) -> String {
+    v.iter()
+        .map(|x| format!("{x:.2}"))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// The cases to run: `--case FILE`, or every case under `validation/cases`

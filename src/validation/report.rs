@@ -1,7 +1,7 @@
 //! The validation table: printed, and written as JSON and markdown with the
 //! date, commit and machine facts it was made with.
 
-use super::CaseOutcome;
+use super::{CaseOutcome, CheckResult};
 use serde::Serialize;
 use std::path::Path;
 
@@ -74,7 +74,7 @@ impl Report {
                     k.quantity.clone(),
                     format!("{:.6e}", k.ours),
                     format!("{:.6e}", k.reference),
-                    format!("±{:.3e} ({})", k.tolerance, k.tolerance_text),
+                    format!("{} ({})", k.range_text(), k.tolerance_text),
                     if k.pass { "pass" } else { "FAIL" }.into(),
                 ]);
             }
@@ -130,13 +130,13 @@ impl Report {
             }
             for k in &c.checks {
                 md.push_str(&format!(
-                    "| {} | {} | {} | {:.6e} | {:.6e} | ±{:.3e} ({}) | {} |\n",
+                    "| {} | {} | {} | {:.6e} | {:.6e} | {} ({}) | {} |\n",
                     k.case,
                     k.tier,
                     k.quantity,
                     k.ours,
                     k.reference,
-                    k.tolerance,
+                    k.range_text(),
                     k.tolerance_text,
                     if k.pass { "pass" } else { "**FAIL**" }
                 ));
@@ -173,6 +173,17 @@ impl Report {
         };
         write("json", &json)?;
         write("md", &self.markdown())
+    }
+}
+
+impl CheckResult {
+    /// The allowed range of ours - reference: `±t` when symmetric, else `[lower, upper]`.
+    pub fn range_text(&self) -> String {
+        if self.lower == -self.upper {
+            format!("±{:.3e}", self.upper)
+        } else {
+            format!("[{:.3e}, {:.3e}]", self.lower, self.upper)
+        }
     }
 }
 

@@ -19,6 +19,15 @@ Critically/overdamped (zeta_p >= 1): roots r1,2 = -omega_n (zeta_p -/+ s), s = s
     (t* = 2/omega_n at zeta_p = 1); e = -delta'(t*)/v0; t_c = t* + c/k again.
 Unclipped textbook values: e = exp(-pi zeta_p/sqrt(1-zeta_p^2)), t_c = pi/omega_d.
 
+Also given, as diagnostics (*_verlet*): the same collision integrated by velocity-Verlet
+at the validation cases' step, the dashpot seeing the half-step velocity (drum's step and,
+equivalently, YADE's leapfrog, whose dashpot sees v(t - dt/2)), started at the cases' gap
+and measured as src/validation/measure.rs does (e from the full-step velocities before and
+after, t_c from the gap crossings interpolated linearly). Once with the raw coefficient c
+(YADE's ViscElMat), once with drum's exact-decay coefficient
+c_eff = m_eff (1 - exp(-c dt/m_eff))/dt (src/physics/damping.rs); at dt = 4.7e-8 s
+(the _fine YADE step) and 4.7e-7 s (YADE's coarse step).
+
 Writes validation/reference/analytic/collision_{equal,ratio5}_scalars.csv.
 Run from the repository root:  /usr/bin/python3 validation/analytic/spring_dashpot_collision.py
 """
@@ -38,6 +47,10 @@ E_TARGET = 0.1             # restitution the per-sphere damping ratio is built f
 ZETA = -math.log(E_TARGET) / math.sqrt(math.pi ** 2 + math.log(E_TARGET) ** 2)
 N_RK4 = 1_000_000
 RTOL = 1e-6
+
+GAP0 = 1e-5               # m, the validation cases' start gap (and YADE's)
+DT_FINE = 4.7e-8           # s, the validation cases' step (YADE's _fine reference)
+DT_COARSE = 4.7e-7         # s, YADE's coarse reference
 
 CASES = {
     "equal": (0.5e-3, 0.5e-3),
@@ -125,6 +138,34 @@ def rk4_clipped(m, c, k, v0, dt, n_max):
     raise RuntimeError("contact did not end within n_max steps")
 
 
+def verlet(m, c, k, v0, dt, exact_decay):
+    """Velocity-Verlet on the relative coordinate, gap g (overlap -g), approach speed v0
+    from g = GAP0; repulsive force max(0, -k g - c_applied u_half) with u_half the
+    half-step velocity; c_applied = c, or drum's exact-decay c_eff. Runs until, after the
+    contact, g > GAP0 again. Returns (e, t_c): e = -u_last/u_first, t_c between the
+    linearly interpolated crossings of g = 0 (as src/validation/measure.rs)."""
+    ca = m * -math.expm1(-c * dt / m) / dt if exact_decay else c
+    g, u, a, n = GAP0, -v0, 0.0, 0
+    t_in = t_out = None
+    touched = False
+    while True:
+        n += 1
+        uh = u + 0.5 * dt * a
+        g_new = g + dt * uh
+        f = max(0.0, -k * g_new - ca * uh) if g_new < 0.0 else 0.0
+        a = f / m
+        u = uh + 0.5 * dt * a
+        t0, t1 = (n - 1) * dt, n * dt
+        if t_in is None and g >= 0.0 > g_new:
+            t_in = t0 + (t1 - t0) * g / (g - g_new)
+        if t_in is not None and t_out is None and g < 0.0 <= g_new:
+            t_out = t0 + (t1 - t0) * g / (g - g_new)
+        touched |= g_new < 0.0
+        g = g_new
+        if touched and g > GAP0:
+            return -u / -v0, t_out - t_in
+
+
 def main():
     for case, (r1, r2) in CASES.items():
         m1, m2, c1, c2, c, m = pair(r1, r2)
@@ -150,7 +191,17 @@ def main():
             ("m1_kg", "%.12e" % m1), ("m2_kg", "%.12e" % m2),
             ("c1_Ns_per_m", "%.12e" % c1), ("c2_Ns_per_m", "%.12e" % c2),
             ("rk4_dt_s", "%.12e" % dt), ("rk4_steps", "%d" % steps), ("rk4_rtol", "%g" % RTOL),
+            ("verlet_gap0_m", "%.12e" % GAP0), ("verlet_dt_s", "%.12e" % DT_FINE),
+            ("verlet_coarse_dt_s", "%.12e" % DT_COARSE),
         ]
+        verlets = []
+        for tag, step in (("", DT_FINE), ("_coarse", DT_COARSE)):
+            for kind, exact in (("", False), ("_exact_decay", True)):
+                e_v, tc_v = verlet(m, c, K, V0, step, exact)
+                verlets += [("restitution_verlet%s%s" % (kind, tag), e_v),
+                            ("contact_time_verlet%s%s_s" % (kind, tag), tc_v)]
+                print("       velocity-Verlet, half-step dashpot, %s c, dt=%.1e s: e=%.9f t_c=%.9e s"
+                      % ("exact-decay" if exact else "raw", step, e_v, tc_v))
         scal = [
             ("restitution", cf["e"]),
             ("contact_time_s", cf["t_c"]),
@@ -164,10 +215,11 @@ def main():
             ("natural_frequency_rad_per_s", cf["wn"]),
             ("restitution_rk4", e_num),
             ("contact_time_rk4_s", tc_num),
-        ]
+        ] + verlets
         write_csv(SCRIPT, "collision_%s_scalars.csv" % case,
                   "Head-on collision, linear spring-dashpot with force clipped >= 0 (no tension), "
-                  "%s radii: restitution and contact time (delta > 0), plus unclipped textbook values"
+                  "%s radii: restitution and contact time (delta > 0), plus unclipped textbook values "
+                  "and velocity-Verlet diagnostics (*_verlet*: half-step dashpot, raw or exact-decay c)"
                   % case, params, "quantity,value", scal)
 
 
