@@ -83,3 +83,56 @@ fn neighbour_rebuilds_at_arbitrary_steps_do_not_change_the_state() {
     assert!(other.engine.neighbours.builds > sim.engine.neighbours.builds);
     assert_eq!(state_blake3(&sim.state), state_blake3(&other.state));
 }
+
+/// At 3000 particles every per-particle pass is cut into many chunks and the
+/// pair passes into many tasks: the same wet drum (wetted at 0.4 rotations, to 0.9)
+/// on 1, 2 and 3 threads gives the same summary rows (every rotation's hash)
+/// and the same state at every checkpoint, before and after wetting.
+#[test]
+fn three_thousand_particles_on_one_two_and_three_threads_agree_at_every_checkpoint() {
+    use drum::simulation::{CheckpointEvery, Plan, Recorder, Run};
+    let mut c = config::preset("quick").unwrap();
+    c.particles.count = 3000;
+    c.run.rotations = 0.9;
+    c.run.frames_per_rotation = 0;
+    c.wetting.as_mut().unwrap().after_rotations = 0.4;
+    let runs: Vec<(Vec<String>, Recorder)> = [1, 2, 3]
+        .iter()
+        .map(|&t| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .unwrap();
+            let plan = Plan {
+                checkpoint_every: Some(CheckpointEvery::Steps(15_000)),
+                ..Plan::pour(c.clone())
+            };
+            let mut rec = Recorder::default();
+            let out = pool.install(|| {
+                Run::prepare(plan)
+                    .unwrap()
+                    .execute(&mut [&mut rec])
+                    .unwrap()
+            });
+            let hashes = rec
+                .checkpoints
+                .iter()
+                .map(|k| k.state_blake3.clone())
+                .collect();
+            assert_eq!(out.tables.rows, rec.rows);
+            (hashes, rec)
+        })
+        .collect();
+    let (first, rec) = &runs[0];
+    assert!(
+        first.len() >= 4,
+        "only {} checkpoints compared",
+        first.len()
+    );
+    assert!(rec.checkpoints.iter().any(|k| k.snapshot.wetting.is_none()));
+    assert!(rec.checkpoints.iter().any(|k| k.snapshot.wetting.is_some()));
+    for (hashes, other) in &runs[1..] {
+        assert_eq!(hashes, first);
+        assert_eq!(other.rows, rec.rows);
+    }
+}

@@ -13,5 +13,5 @@ cargo test --release --locked
 if [ ! -x .venv/bin/python ]; then
   python3 -m venv .venv
 fi
-.venv/bin/pip install -q --disable-pip-version-check pytest pandas h5py mcap MDAnalysis
+.venv/bin/pip install -q --disable-pip-version-check -r tests/python/requirements.txt
 .venv/bin/python -m pytest -q tests/python

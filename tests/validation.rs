@@ -1,12 +1,13 @@
 //! The validation suite's own guarantees: every reference file names the
 //! script that made it and that script is in the repository; every case file
 //! parses and its references exist; `drum validate --quick` passes; a case
-//! whose reference is wrong fails; `drum pair` writes its series and refuses
-//! bad input cleanly.
+//! whose reference is wrong fails; one-sided tolerances judge a value one
+//! step past or one step short of its range as failing; `drum pair` writes
+//! its series and refuses bad input cleanly.
 
 mod common;
-use common::{drum, scratch};
-use drum::validation::case::{discover, Case};
+use common::{drum, Scratch};
+use drum::validation::case::{discover, within, Case, ToleranceKind};
 use drum::validation::reference::Table;
 use std::path::{Path, PathBuf};
 
@@ -133,7 +134,7 @@ fn validate_case(case: &Path, extra: &[&str]) -> std::process::Output {
 
 #[test]
 fn a_wrong_reference_fails_the_case_and_the_command() {
-    let dir = scratch("validate", "wrong");
+    let dir = Scratch::new("validate", "wrong");
     let case = write(
         &dir,
         "wrong.toml",
@@ -148,9 +149,78 @@ fn a_wrong_reference_fails_the_case_and_the_command() {
     assert!(stdout.contains("3.738000e-6"), "{stdout}");
 }
 
+/// The rupture checks' kind: the last bridged gap of a pull-off in 1e-9 m
+/// steps lies in [d_rupt - 1e-9 m, d_rupt]. One step past d_rupt, or one step
+/// short of the last bridged gap, fails, though both are within 1e-9 m of the
+/// reference in absolute terms (the symmetric check let them pass).
+#[test]
+fn one_sided_tolerance_judges_one_step_past_and_one_step_short() {
+    let d_rupt = 3.738076579674e-6; // eq. (6), validation/reference/analytic/richefeu_equal_scalars.csv
+    let step = 1e-9;
+    let last_bridged = 3.738000e-6; // what the pull-off measures
+    let below = ToleranceKind::Below.bounds(step, d_rupt);
+    assert_eq!(below, (-step, 0.0));
+    assert!(within(last_bridged, d_rupt, below));
+    let one_step_past = last_bridged + step; // the bridge lived one sample too long
+    let one_step_short = last_bridged - step; // it broke one sample early
+    assert!(!within(one_step_past, d_rupt, below));
+    assert!(!within(one_step_short, d_rupt, below));
+    // The symmetric check let a bridge one step past rupture pass.
+    let absolute = ToleranceKind::Absolute.bounds(step, d_rupt);
+    assert!(within(one_step_past, d_rupt, absolute));
+    // Both ends are included (up to the rounding of ours - reference);
+    // beyond them, and a non-finite value, fail.
+    assert!(within(d_rupt, d_rupt, below));
+    assert!(within(d_rupt - 0.999 * step, d_rupt, below));
+    assert!(!within(d_rupt - 1.001 * step, d_rupt, below));
+    assert!(!within(d_rupt + 1e-21, d_rupt, below));
+    assert!(!within(f64::NAN, d_rupt, below));
+    // `above` mirrors it.
+    let above = ToleranceKind::Above.bounds(step, d_rupt);
+    assert_eq!(above, (0.0, step));
+    assert!(within(d_rupt + 0.5 * step, d_rupt, above));
+    assert!(!within(d_rupt - 0.5 * step, d_rupt, above));
+    assert!(!within(d_rupt + 1.5 * step, d_rupt, above));
+    // `relative` scales with the reference, symmetric.
+    assert_eq!(ToleranceKind::Relative.bounds(1e-3, -2.0), (-2e-3, 2e-3));
+}
+
+/// The same through `drum validate`: a real pull-off (last bridged gap
+/// 3.738e-6 m) judged against a "rupture distance" 0.5 nm below it (as if the
+/// bridge had lived past rupture) fails `below` and passed `absolute`; one
+/// 0.5 nm above it passes.
+#[test]
+fn a_below_check_fails_a_bridge_that_lives_past_its_reference() {
+    let dir = Scratch::new("validate", "below");
+    let check = |reference: f64, kind: &str| {
+        format!("\n[[check]]\nquantity = \"rupture_gap_m\"\nreference_value = {reference:e}\ntolerance = 1e-9\ntolerance_kind = \"{kind}\"\nwhy = \"test\"\n")
+    };
+    let text = format!(
+        "{PULL_OFF}{}{}{}",
+        check(3.7375e-6, "absolute"),
+        check(3.7375e-6, "below"),
+        check(3.7385e-6, "below")
+    );
+    let case = write(&dir, "below.toml", &text);
+    let out = validate_case(&case, &[]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    let results: Vec<&str> = stdout
+        .lines()
+        .filter(|l| l.contains("rupture_gap_m"))
+        .map(|l| l.split_whitespace().last().unwrap())
+        .collect();
+    assert_eq!(results, ["pass", "FAIL", "pass"], "{stdout}");
+    // The one-sided range is printed as such.
+    assert!(
+        stdout.contains("[-1.000e-9, 0.000e0] (1.000e-9 below)"),
+        "{stdout}"
+    );
+}
+
 #[test]
 fn malformed_cases_are_refused_with_the_file_and_the_reason() {
-    let dir = scratch("validate", "malformed");
+    let dir = Scratch::new("validate", "malformed");
     let check = "\n[[check]]\nquantity = \"rupture_gap_m\"\nreference_value = 3.7e-6\ntolerance = 1e-9\nwhy = \"test\"\n";
     let cases = [
         // A typo in a config override is caught by the schema.
@@ -170,6 +240,12 @@ fn malformed_cases_are_refused_with_the_file_and_the_reason() {
             "missing.toml",
             format!("{PULL_OFF}\n[[check]]\nquantity = \"rupture_gap_m\"\nreference = [\"validation/reference/none.csv\"]\ntolerance = 1e-9\nwhy = \"test\"\n"),
             "none.csv",
+        ),
+        // A one-sided tolerance on a curve, whose deviation has no side.
+        (
+            "onesided.toml",
+            format!("{PULL_OFF}\n[[check]]\nquantity = \"f_capillary_N\"\ncompare = \"curve\"\nreference = [\"validation/reference/analytic/richefeu_equal.csv\"]\ntolerance = 1e-6\ntolerance_kind = \"below\"\nwhy = \"test\"\n"),
+            "applies to compare = \"scalar\" only",
         ),
     ];
     for (name, text, needle) in cases {
@@ -195,7 +271,7 @@ fn malformed_cases_are_refused_with_the_file_and_the_reason() {
 
 #[test]
 fn validate_writes_json_and_markdown_reports() {
-    let dir = scratch("validate", "report");
+    let dir = Scratch::new("validate", "report");
     let case = root().join("validation/cases/analytic/capillary_richefeu_equal.toml");
     let stem = dir.join("report");
     let out = validate_case(&case, &["--report", stem.to_str().unwrap()]);
@@ -217,7 +293,7 @@ fn validate_writes_json_and_markdown_reports() {
 
 #[test]
 fn pair_writes_the_series_and_refuses_bad_input() {
-    let dir = scratch("pair", "cli");
+    let dir = Scratch::new("pair", "cli");
     let case = write(&dir, "pull.toml", PULL_OFF);
     let out_csv = dir.join("pull.csv");
     let run = |extra: &[&str]| {

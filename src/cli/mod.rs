@@ -122,7 +122,9 @@ pub fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
-            eprintln!("drum: {}", f.message);
+            // One line, whatever the message carries (HDF5 errors span lines).
+            let line: Vec<&str> = f.message.split_whitespace().collect();
+            eprintln!("drum: {}", line.join(" "));
             ExitCode::from(f.code)
         }
     }

@@ -15,6 +15,7 @@ const RUN_FILES: &[&str] = &[
     "events.mcap",
     "trajectory.h5",
     "trajectory.xdmf",
+    "trajectory.h5.partial",
     "fit.json",
     "granule_size.png",
     "accretion_erosion.png",

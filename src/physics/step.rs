@@ -136,11 +136,15 @@ impl GuardTally {
 /// costs little, small enough to balance 2 threads on a few thousand particles.
 const MIN_TASK: usize = 128;
 
-/// Length of the fixed chunks a particle pass is cut into: a few per thread,
-/// so that rayon schedules a handful of large tasks per pass. The chunks set
-/// which particles a task handles, never the order of any sum.
-fn chunk_len(n: usize) -> usize {
-    n.div_ceil(16 * rayon::current_num_threads()).max(MIN_TASK)
+/// Particles per chunk of a per-particle pass. Fixed, never derived from
+/// the thread count: the chunks only set which particles a task handles and
+/// no sum crosses them today, but a reduction added over chunks later would
+/// then still be independent of the thread count.
+pub const PARTICLE_CHUNK: usize = 192;
+
+/// Length of the chunks a particle pass over `n` particles is cut into.
+fn chunk_len(_n: usize) -> usize {
+    PARTICLE_CHUNK
 }
 
 const EMPTY_HIT: FacetHit = FacetHit {
@@ -811,5 +815,27 @@ impl Engine {
             scale,
             self.damping_treatment,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Chunk boundaries must not move with the thread count (determinism
+    /// contract: reductions over fixed chunks).
+    #[test]
+    fn chunk_sizes_do_not_depend_on_the_thread_count() {
+        let sizes: Vec<Vec<usize>> = [1, 2, 3, 7]
+            .iter()
+            .map(|&t| {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(t)
+                    .build()
+                    .unwrap();
+                pool.install(|| [10, 1000, 5000, 100_000].map(chunk_len).to_vec())
+            })
+            .collect();
+        assert!(sizes.windows(2).all(|w| w[0] == w[1]), "{sizes:?}");
     }
 }

@@ -21,15 +21,21 @@ pub type Sample = (f64, f64);
 pub fn from_checkpoint(spec: &DrumAngleSpec, path: &Path, seed: u64) -> Result<Simulation, String> {
     let at = |e: String| format!("drum_surface_angle.checkpoint {}: {e}", path.display());
     if !spec.set.is_empty() {
-        return Err(at("a continued drum runs the checkpoint's own config: leave `set` empty".into()));
+        return Err(at(
+            "a continued drum runs the checkpoint's own config: leave `set` empty".into(),
+        ));
     }
     let ckpt = checkpoint::read(path).map_err(at)?;
     let state = checkpoint::verified_state(&ckpt).map_err(at)?;
     if state.phase != Phase::Rotating {
-        return Err(at("taken before spin-up; the angle needs a rotating drum".into()));
+        return Err(at(
+            "taken before spin-up; the angle needs a rotating drum".into()
+        ));
     }
-    let config = config::parse(&ckpt.config_toml, "checkpoint config_toml").map_err(|e| at(e.to_string()))?;
-    let mut expected = config::load_with_overrides(&spec.preset, &spec.set).map_err(|e| e.to_string())?;
+    let config = config::parse(&ckpt.config_toml, "checkpoint config_toml")
+        .map_err(|e| at(e.to_string()))?;
+    let mut expected =
+        config::load_with_overrides(&spec.preset, &spec.set).map_err(|e| e.to_string())?;
     expected.seed = seed;
     expected.run.rotations = config.run.rotations;
     if config != expected {

@@ -351,14 +351,23 @@ fn per_seed<'a>(seeds: &'a [(String, Vec<f64>)], quantity: &str) -> Result<&'a [
 }
 
 /// Each reference file's mean of column `name` over the rotation window.
-fn reference_window_means(refs: &[Table], name: &str, window: [f64; 2]) -> Result<Vec<f64>, String> {
+fn reference_window_means(
+    refs: &[Table],
+    name: &str,
+    window: [f64; 2],
+) -> Result<Vec<f64>, String> {
     if refs.is_empty() {
         return Err("a drum check needs reference files or `reference_value`".into());
     }
     refs.iter()
         .map(|t| {
-            let samples: Vec<(f64, f64)> = t.column("rotation")?.into_iter().zip(t.column(name)?).collect();
-            drum_angle::window_mean(&samples, window).map_err(|e| format!("{}: {e}", t.path.display()))
+            let samples: Vec<(f64, f64)> = t
+                .column("rotation")?
+                .into_iter()
+                .zip(t.column(name)?)
+                .collect();
+            drum_angle::window_mean(&samples, window)
+                .map_err(|e| format!("{}: {e}", t.path.display()))
         })
         .collect()
 }

@@ -1,6 +1,7 @@
 //! Helpers shared by the integration tests.
 
-use std::path::PathBuf;
+use std::cell::{Cell, RefCell};
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 #[allow(dead_code)]
@@ -13,13 +14,85 @@ pub fn drum(args: &[&str]) -> Output {
         .expect("drum runs")
 }
 
+/// A fresh, empty scratch directory for one test, removed when the guard is
+/// dropped, unless the test is failing: then it is kept for inspection and
+/// its path printed. It dereferences to its [`Path`].
 #[allow(dead_code)]
-/// A fresh, empty scratch directory for one test.
+pub struct Scratch {
+    path: PathBuf,
+}
+
+#[allow(dead_code)]
+impl Scratch {
+    /// `<temp>/drum-<prefix>-<pid>-<name>`, emptied first.
+    pub fn new(prefix: &str, name: &str) -> Scratch {
+        install_failure_hook();
+        let path =
+            std::env::temp_dir().join(format!("drum-{prefix}-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&path);
+        std::fs::create_dir_all(&path).unwrap();
+        Scratch { path }
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        // `panicking()` covers a guard dropped while the test unwinds; the
+        // flag covers the guards `scratch` keeps until the test's thread
+        // ends, after the harness has caught the panic.
+        let failed = std::thread::panicking() || FAILED.try_with(Cell::get).unwrap_or(true);
+        if failed {
+            eprintln!(
+                "scratch directory kept (the test failed): {}",
+                self.path.display()
+            );
+        } else {
+            let _ = std::fs::remove_dir_all(&self.path);
+        }
+    }
+}
+
+thread_local! {
+    /// Whether a panic started on this thread (each test runs on its own thread).
+    static FAILED: Cell<bool> = const { Cell::new(false) };
+    /// The directories handed out by [`scratch`] on this thread, removed
+    /// (or kept, on failure) when the thread ends.
+    static HANDED_OUT: RefCell<Vec<Scratch>> = const { RefCell::new(Vec::new()) };
+}
+
+/// A panic hook that marks the panicking thread as failed, then reports the
+/// panic as before.
+fn install_failure_hook() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            let _ = FAILED.try_with(|f| f.set(true));
+            previous(info);
+        }));
+    });
+}
+
+#[allow(dead_code)]
+/// A fresh, empty scratch directory for one test, as a plain path: it is
+/// removed when the test's thread ends if the test passed, and kept (its
+/// path printed) if it failed. [`Scratch::new`] gives the same as a guard.
 pub fn scratch(prefix: &str, name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("drum-{prefix}-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    let dir = Scratch::new(prefix, name);
+    let path = dir.path.clone();
+    HANDED_OUT.with(|h| h.borrow_mut().push(dir));
+    path
 }
 
 /// Pours, settles and spins up a drum on `threads` threads, then rotates to

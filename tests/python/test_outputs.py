@@ -1,36 +1,14 @@
 """Reads drum's outputs the way users will: pandas for the CSVs, PyPI's mcap
 for events.mcap, h5py for checkpoints."""
 import json
-import subprocess
-import tempfile
 import tomllib
-from pathlib import Path
 
 import h5py
 import pandas as pd
 import pytest
 from mcap.reader import make_reader
 
-ROOT = Path(__file__).resolve().parents[2]
-DRUM = ROOT / "target" / "release" / "drum"
-
-
-@pytest.fixture(scope="module")
-def run_dir():
-    tmp = Path(tempfile.mkdtemp(prefix="drum-py-"))
-    with open(ROOT / "runs" / "quick.toml", "rb") as f:
-        config = tomllib.load(f)
-    text = (ROOT / "runs" / "quick.toml").read_text()
-    text = text.replace("count = 1000", "count = 400").replace("rotations = 3.0", "rotations = 2.0")
-    text = text.replace("after_rotations = 1.0", "after_rotations = 0.5")
-    text = text.replace("seed_granule = 100", "seed_granule = 30").replace("free_wet = 200", "free_wet = 60")
-    assert config["particles"]["count"] == 1000
-    cfg = tmp / "small.toml"
-    cfg.write_text(text)
-    out = tmp / "run"
-    subprocess.run([str(DRUM), "run", str(cfg), "--out", str(out), "--checkpoint-every", "1rot"],
-                   check=True, capture_output=True)
-    return out
+# `run_dir` (conftest.py): one small wet drum run per session.
 
 
 def test_events_mcap_balances_with_summary(run_dir):
@@ -84,7 +62,8 @@ def test_checkpoint_reads_with_h5py(run_dir):
         ids = f["contacts/ids"][()]
         assert (ids[:, 0] < ids[:, 1]).all()
     summary = pd.read_csv(run_dir / "summary.csv")
-    assert summary.state_blake3.iloc[0] == h5py.File(path, "r").attrs["state_blake3"]
+    with h5py.File(path, "r") as f:
+        assert summary.state_blake3.iloc[0] == f.attrs["state_blake3"]
 
 
 def test_trajectory_reads_as_h5md_with_h5py_and_pandas(run_dir):

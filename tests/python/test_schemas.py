@@ -7,7 +7,7 @@ from pathlib import Path
 import h5py
 import pandas as pd
 
-from test_outputs import run_dir  # noqa: F401  (the shared fixture)
+# `run_dir` (conftest.py): the session's drum run, shared with test_outputs.py.
 
 SCHEMAS = Path(__file__).resolve().parents[2] / "schemas"
 

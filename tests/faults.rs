@@ -1,0 +1,463 @@
+//! Nothing lost whatever happens: resume from every checkpoint, kill -9 at
+//! random moments, signals, a full disk, blow-ups, failures after a
+//! checkpoint, `--force` and resume directory guards, tampered parameters.
+
+use drum::config::{self, Config};
+use drum::io::{checkpoint, run_writer::RunDirWriter};
+use drum::simulation::{CheckpointEvery, Observer, Plan, Recorder, Run};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// A scratch directory removed when the test passes, kept (and printed) when it fails.
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn new(name: &str) -> Scratch {
+        let dir = std::env::temp_dir().join(format!("drum-faults-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Scratch(dir)
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("scratch directory kept: {}", self.0.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+fn drum_bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_drum"));
+    c.env("RUST_BACKTRACE", "1");
+    c
+}
+
+fn drum(args: &[&str]) -> Output {
+    drum_bin().args(args).output().expect("drum runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn final_hash(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .find_map(|l| l.strip_prefix("state_blake3="))
+        .unwrap_or_else(|| panic!("no final hash; stderr: {}", stderr(o)))
+        .to_string()
+}
+
+/// The quick preset, 400 particles, wetted at 0.5 rotations, 1.2 rotations.
+fn small() -> Config {
+    let mut c = config::preset("quick").unwrap();
+    c.name = "faults".into();
+    c.particles.count = 400;
+    c.run.rotations = 1.2;
+    let w = c.wetting.as_mut().unwrap();
+    w.after_rotations = 0.5;
+    w.seed_granule = 30;
+    w.free_wet = 60;
+    c
+}
+
+fn write_config(dir: &Path, c: &Config) -> PathBuf {
+    let path = dir.join("small.toml");
+    std::fs::write(&path, toml::to_string(c).unwrap()).unwrap();
+    path
+}
+
+fn on_threads<T: Send>(n: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
+/// Every checkpoint of a step-cadence run, before and after wetting, written
+/// to a file, read back and resumed, ends on the uninterrupted run's hash
+/// with the same tables.
+#[test]
+fn resuming_every_checkpoint_of_a_step_cadence_run_is_bitwise() {
+    let dir = Scratch::new("every");
+    let plan = Plan {
+        checkpoint_every: Some(CheckpointEvery::Steps(10_000)),
+        ..Plan::pour(small())
+    };
+    let mut rec = Recorder::default();
+    let truth = on_threads(2, || {
+        Run::prepare(plan)
+            .unwrap()
+            .execute(&mut [&mut rec])
+            .unwrap()
+    });
+    let wet_step = rec.wetted.as_ref().map(|_| ()).expect("the run wets");
+    let _ = wet_step;
+    let before = rec
+        .checkpoints
+        .iter()
+        .filter(|c| c.snapshot.wetting.is_none())
+        .count();
+    assert!(
+        before >= 1 && rec.checkpoints.len() - before >= 3,
+        "{before} of {}",
+        rec.checkpoints.len()
+    );
+    for (k, ck) in rec.checkpoints.iter().enumerate() {
+        let path = dir.0.join(format!("c{k}.h5"));
+        checkpoint::write(&path, ck).unwrap();
+        let back = checkpoint::read(&path).unwrap();
+        let out = on_threads(1 + k % 3, || {
+            Run::prepare(Plan::resume(back))
+                .unwrap()
+                .execute(&mut [])
+                .unwrap()
+        });
+        assert_eq!(
+            out.final_hash, truth.final_hash,
+            "resumed from checkpoint {k} (step {})",
+            ck.step
+        );
+        assert_eq!(out.tables, truth.tables, "tables after checkpoint {k}");
+    }
+}
+
+/// A checkpoint whose configuration was changed after it was written is refused.
+#[test]
+fn a_checkpoint_with_altered_parameters_is_refused() {
+    let plan = Plan {
+        checkpoint_every: Some(CheckpointEvery::Steps(20_000)),
+        ..Plan::pour(small())
+    };
+    let mut rec = Recorder::default();
+    on_threads(2, || {
+        Run::prepare(plan)
+            .unwrap()
+            .execute(&mut [&mut rec])
+            .unwrap()
+    });
+    let mut ck = rec.checkpoints[0].clone();
+    assert!(checkpoint::verified_state(&ck).is_ok());
+    ck.config_toml = ck.config_toml.replace("k_n = 1000.0", "k_n = 500.0");
+    let err = checkpoint::verified_state(&ck).unwrap_err();
+    assert!(err.contains("config_blake3 mismatch"), "{err}");
+    let err = Run::prepare(Plan::resume(ck))
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(err.contains("config_blake3"), "{err}");
+}
+
+/// An observer that fails at the second checkpoint (a disk error, say).
+struct FailAtSecondCheckpoint(usize);
+
+impl Observer for FailAtSecondCheckpoint {
+    fn checkpoint(
+        &mut self,
+        _c: &drum::simulation::Checkpoint,
+        _w: drum::simulation::CheckpointReason,
+    ) -> Result<(), drum::scenario::run::RunError> {
+        self.0 += 1;
+        if self.0 == 2 {
+            return Err(drum::scenario::run::RunError("simulated failure".into()));
+        }
+        Ok(())
+    }
+}
+
+/// A run that fails after a checkpoint keeps that checkpoint, which verifies
+/// and resumes to the uninterrupted run's hash.
+#[test]
+fn the_last_good_checkpoint_survives_a_failure_and_resumes() {
+    let dir = Scratch::new("fail");
+    let plan = || Plan {
+        checkpoint_every: Some(CheckpointEvery::Steps(20_000)),
+        ..Plan::pour(small())
+    };
+    let truth = on_threads(2, || {
+        Run::prepare(plan()).unwrap().execute(&mut []).unwrap()
+    });
+    let out = dir.0.join("run");
+    let (err, last) = on_threads(2, || {
+        let run = Run::prepare(plan()).unwrap();
+        let mut writer = RunDirWriter::create(&out, false, &run.config, &run.params).unwrap();
+        let mut fail = FailAtSecondCheckpoint(0);
+        let err = run
+            .execute(&mut [&mut writer, &mut fail])
+            .err()
+            .expect("fails");
+        (
+            err,
+            writer
+                .last_checkpoint
+                .clone()
+                .expect("a checkpoint was written"),
+        )
+    });
+    assert!(err.to_string().contains("simulated failure"));
+    let log = std::fs::read_to_string(out.join("log.txt")).unwrap();
+    assert!(log.contains("error: simulated failure"), "{log}");
+    let ck = checkpoint::read(&last).unwrap();
+    let resumed = on_threads(1, || {
+        Run::prepare(Plan::resume(ck))
+            .unwrap()
+            .execute(&mut [])
+            .unwrap()
+    });
+    assert_eq!(resumed.final_hash, truth.final_hash);
+}
+
+/// A NaN or an escaped particle stops the run with the step, the particle
+/// and its state.
+#[test]
+fn blow_ups_are_diagnosed_with_step_particle_and_state() {
+    let params = config::resolve(&small()).unwrap();
+    for (what, needle) in [("nan", "non-finite"), ("escape", "outside the drum")] {
+        let mut sim = drum::scenario::run::Simulation::new(params.clone(), 1).unwrap();
+        let p = &mut sim.state.particles;
+        let i = p.by_id()[17] as usize;
+        match what {
+            "nan" => p.velocity[i].x = f64::NAN,
+            _ => p.position[i].x = 10.0 * params.drum.radius,
+        }
+        let err = sim.run_steps(1000).unwrap_err().0;
+        for n in [needle, "particle 17", "stopped at step", "x = [", "v = ["] {
+            assert!(err.contains(n), "{what}: {n:?} missing in {err}");
+        }
+    }
+}
+
+fn newest_checkpoint(dir: &Path) -> Option<PathBuf> {
+    let mut all: Vec<PathBuf> = std::fs::read_dir(dir.join("checkpoints"))
+        .ok()?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "h5"))
+        .collect();
+    all.sort();
+    all.pop()
+}
+
+/// `drum run` killed with SIGKILL at a few seeded random moments: each time
+/// the newest checkpoint verifies and resumes to the uninterrupted run's
+/// final hash and summary (`benches/faults/kill9.sh` runs 50).
+#[test]
+fn kill_9_at_random_moments_loses_nothing() {
+    let dir = Scratch::new("kill9");
+    let cfg = write_config(&dir.0, &small());
+    let cfg = cfg.to_str().unwrap();
+    let reference = dir.0.join("reference");
+    let out = drum(&[
+        "run",
+        cfg,
+        "--out",
+        reference.to_str().unwrap(),
+        "--threads",
+        "2",
+    ]);
+    let truth = final_hash(&out);
+    let summary = std::fs::read(reference.join("summary.csv")).unwrap();
+    // Seeded moments between 0.3 s and 3 s (the run takes a few seconds).
+    let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+    for k in 0..3 {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        let wait = 0.3 + (x % 2700) as f64 / 1000.0;
+        let run = dir.0.join(format!("killed-{k}"));
+        let mut child = drum_bin()
+            .args(["run", cfg, "--out", run.to_str().unwrap(), "--threads", "2"])
+            .args(["--checkpoint-every", "5000steps"])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_secs_f64(wait));
+        let _ = child.kill();
+        let _ = child.wait();
+        let Some(ckpt) = newest_checkpoint(&run) else {
+            continue; // killed before the first checkpoint: nothing to lose
+        };
+        let c = ckpt.to_str().unwrap();
+        let v = drum(&["inspect", "--verify", c]);
+        assert!(
+            v.status.success(),
+            "kill {k} after {wait} s: {c} does not verify: {}",
+            stderr(&v)
+        );
+        let r = drum(&["resume", c, "--threads", "1"]);
+        assert!(r.status.success(), "{}", stderr(&r));
+        assert_eq!(
+            final_hash(&r),
+            truth,
+            "kill {k} after {wait} s, resumed from {c}"
+        );
+        let resumed = drum::io::run_dir::resumed_out(&ckpt);
+        assert_eq!(
+            std::fs::read(resumed.join("summary.csv")).unwrap(),
+            summary,
+            "kill {k}"
+        );
+    }
+}
+
+/// SIGTERM: the run finishes its step, writes a checkpoint, says where and
+/// exits 75; the checkpoint resumes bit for bit, and the resumed run keeps
+/// the checkpoint cadence.
+#[test]
+fn sigterm_writes_a_checkpoint_and_the_resume_keeps_checkpointing() {
+    let dir = Scratch::new("term");
+    let cfg = write_config(&dir.0, &small());
+    let cfg = cfg.to_str().unwrap();
+    let reference = dir.0.join("reference");
+    let truth = final_hash(&drum(&["run", cfg, "--out", reference.to_str().unwrap()]));
+    let run = dir.0.join("run");
+    let child = drum_bin()
+        .args([
+            "run",
+            cfg,
+            "--out",
+            run.to_str().unwrap(),
+            "--checkpoint-every",
+            "10000steps",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait for the first checkpoint, then terminate.
+    for _ in 0..600 {
+        if newest_checkpoint(&run).is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let kill = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(75), "{err}");
+    assert!(
+        err.contains("interrupted by a signal") && err.contains("drum resume"),
+        "{err}"
+    );
+    let ckpt = newest_checkpoint(&run).unwrap();
+    assert!(
+        ckpt.file_name()
+            .unwrap()
+            .to_string_lossy()
+            .starts_with("stop_step_"),
+        "{}",
+        ckpt.display()
+    );
+    let r = drum(&["resume", ckpt.to_str().unwrap()]);
+    assert_eq!(final_hash(&r), truth);
+    let resumed = drum::io::run_dir::resumed_out(&ckpt);
+    assert!(
+        newest_checkpoint(&resumed).is_some(),
+        "the resumed run wrote no checkpoint"
+    );
+}
+
+/// A full disk (RLIMIT_FSIZE): the run fails with a message naming the
+/// file, and its previous checkpoint survives and resumes.
+#[test]
+fn a_full_disk_fails_cleanly_and_keeps_the_last_checkpoint() {
+    let dir = Scratch::new("disk");
+    let cfg = write_config(&dir.0, &small());
+    let run = dir.0.join("run");
+    let script = format!(
+        "trap '' XFSZ; ulimit -f 200; exec {} run {} --out {} --checkpoint-every 10000steps --threads 2",
+        env!("CARGO_BIN_EXE_drum"),
+        cfg.display(),
+        run.display()
+    );
+    let out = Command::new("bash").args(["-c", &script]).output().unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("File too large") || err.contains("rror"),
+        "{err}"
+    );
+    assert!(
+        err.contains(run.to_str().unwrap()),
+        "the message names no file: {err}"
+    );
+    assert!(err.contains("last good checkpoint"), "{err}");
+    let ckpt = newest_checkpoint(&run).expect("a checkpoint survived");
+    let v = drum(&["inspect", "--verify", ckpt.to_str().unwrap()]);
+    assert!(v.status.success(), "{}", stderr(&v));
+    let r = drum(&["resume", ckpt.to_str().unwrap(), "--rotations", "0.01"]);
+    assert!(r.status.success(), "{}", stderr(&r));
+}
+
+/// `--force` removes only drum's own files; a directory holding anything
+/// else is refused, naming it, and left as it was.
+#[test]
+fn force_never_deletes_a_file_drum_did_not_write() {
+    let dir = Scratch::new("force");
+    let mut c = small();
+    c.run.rotations = 0.05;
+    let cfg = write_config(&dir.0, &c);
+    let cfg = cfg.to_str().unwrap();
+    let out = dir.0.join("out");
+    let o = out.to_str().unwrap();
+    assert!(drum(&["run", cfg, "--out", o]).status.success());
+    // drum's own files are replaced.
+    let again = drum(&["run", cfg, "--out", o, "--force"]);
+    assert!(again.status.success(), "{}", stderr(&again));
+    // A user's file is never deleted.
+    std::fs::write(out.join("thesis.txt"), "precious").unwrap();
+    let refused = drum(&["run", cfg, "--out", o, "--force"]);
+    let err = stderr(&refused);
+    assert_ne!(refused.status.code(), Some(0));
+    assert!(
+        err.contains("thesis.txt") && err.contains("did not write"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("thesis.txt")).unwrap(),
+        "precious"
+    );
+    assert!(
+        out.join("summary.csv").exists(),
+        "drum's files were removed before refusing"
+    );
+}
+
+/// A resume never writes into the run it comes from, with or without --force.
+#[test]
+fn resume_into_its_own_run_is_refused() {
+    let dir = Scratch::new("own");
+    let cfg = write_config(&dir.0, &small());
+    let run = dir.0.join("run");
+    let r = run.to_str().unwrap();
+    let out = drum(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--out",
+        r,
+        "--checkpoint-every",
+        "20000steps",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let ckpt = newest_checkpoint(&run).unwrap();
+    let before = std::fs::read(run.join("summary.csv")).unwrap();
+    for extra in [&[][..], &["--force"][..]] {
+        let mut args = vec!["resume", ckpt.to_str().unwrap(), "--out", r];
+        args.extend_from_slice(extra);
+        let o = drum(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("holds the run the checkpoint"), "{err}");
+    }
+    assert!(ckpt.exists());
+    assert_eq!(std::fs::read(run.join("summary.csv")).unwrap(), before);
+}
