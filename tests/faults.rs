@@ -96,8 +96,7 @@ fn resuming_every_checkpoint_of_a_step_cadence_run_is_bitwise() {
             .execute(&mut [&mut rec])
             .unwrap()
     });
-    let wet_step = rec.wetted.as_ref().map(|_| ()).expect("the run wets");
-    let _ = wet_step;
+    assert!(rec.wetted.is_some(), "the run wets");
     let before = rec
         .checkpoints
         .iter()
