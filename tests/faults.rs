@@ -188,8 +188,7 @@ fn the_last_good_checkpoint_survives_a_failure_and_resumes() {
         let mut fail = FailAtSecondCheckpoint(0);
         let err = run
             .execute(&mut [&mut writer, &mut fail])
-            .err()
-            .expect("fails");
+            .expect_err("fails");
         (
             err,
             writer
