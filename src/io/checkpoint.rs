@@ -220,10 +220,21 @@ fn get_str(loc: &hdf5::Location, name: &str) -> Result<String, String> {
     get_scalar::<VarLenUnicode>(loc, name).map(|s| s.as_str().to_string())
 }
 
+/// Reads a dataset whole. Checkpoint datasets are stored uncompressed, so a
+/// dataset cannot hold more bytes than the file: a damaged header claiming
+/// more is refused before anything is allocated for it.
 fn get_data<T: hdf5::H5Type>(file: &hdf5::File, name: &str) -> Result<Vec<T>, String> {
-    file.dataset(name)
-        .and_then(|d| d.read_raw::<T>())
-        .map_err(|e| format!("dataset `{name}`: {e}"))
+    let err = |e: hdf5::Error| format!("dataset `{name}`: {e}");
+    let ds = file.dataset(name).map_err(err)?;
+    let claimed = (ds.size() as u64).saturating_mul(std::mem::size_of::<T>() as u64);
+    if claimed > file.size() {
+        return Err(format!(
+            "dataset `{name}` claims {} elements ({claimed} bytes), more than the file's {} bytes: the checkpoint is corrupted",
+            ds.size(),
+            file.size()
+        ));
+    }
+    ds.read_raw::<T>().map_err(err)
 }
 
 /// A table stored as CSV text. Version 1 stored the rows without the
