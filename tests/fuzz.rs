@@ -65,7 +65,7 @@ fn mutate_toml(text: &str, rng: &mut Rng) -> String {
     let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
     let n = lines.len();
     match rng.below(6) {
-        0 | 1 | 2 => {
+        0..=2 => {
             // Replace the value of a random `key = value` line.
             for _ in 0..8 {
                 let k = rng.below(n);
