@@ -197,3 +197,63 @@ fn wet_runs_are_identical_on_one_and_two_threads() {
     assert_eq!(rows_a, rows_b);
     assert_eq!(a.events, b.events);
 }
+
+/// A wet particle touching a dry one forms no bridge. (Facet contacts cannot
+/// carry one at all: `WallContacts` keeps springs only and the wall law is
+/// evaluated without wet-pair laws.)
+#[test]
+fn no_bridge_with_a_dry_particle() {
+    let params = paper_params(1e-3);
+    let (mut engine, mut state) = facing_pair(params.clone(), [0, 0], -1e-9, 0.0);
+    state.particles.wet[0] = true; // particle 1 stays dry
+    engine.invalidate_neighbours();
+    refresh_forces(&mut engine, &mut state);
+    let mut touching = 0;
+    for _ in 0..50 {
+        engine.step(&mut state);
+        touching += (gap_of(&state) < 0.0) as u32;
+        assert!(!bridged(&state), "a bridge formed with a dry particle");
+    }
+    assert!(
+        touching > 0,
+        "the pair never touched: the test lost its point"
+    );
+}
+
+/// The wetting probe: the N_g0 particles nearest the bed centre (ties by
+/// id) become the seed granule, the free wet ones are drawn from the rest.
+#[test]
+fn the_wetting_probe_takes_the_particles_nearest_the_bed_centre() {
+    let mut c = config::preset("quick").unwrap();
+    c.particles.count = 300;
+    let w = c.wetting.as_mut().unwrap();
+    w.seed_granule = 25;
+    w.free_wet = 40;
+    let params = resolve(&c).unwrap();
+    let mut sim = Simulation::new(params, 3).unwrap();
+    sim.settle(|_| {}).unwrap();
+    sim.spin_up();
+    let report = sim.wet();
+    let p = &sim.state.particles;
+    let n = p.len();
+    let by_id = p.by_id();
+    let centre = by_id.iter().fold(drum::model::Vec3::zeros(), |a, &k| {
+        a + p.position[k as usize]
+    }) / n as f64;
+    let mut by_distance: Vec<(f64, u32, usize)> = (0..n)
+        .map(|i| ((p.position[i] - centre).norm(), p.id[i], i))
+        .collect();
+    by_distance.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    for (k, &(d, id, i)) in by_distance.iter().enumerate() {
+        if k < 25 {
+            assert!(
+                p.wet[i],
+                "particle {id} at {d:.3e} m is among the 25 nearest but dry"
+            );
+        }
+    }
+    assert!((report.probe_radius - by_distance[24].0).abs() <= 1e-15 * report.probe_radius);
+    assert_eq!(p.wet.iter().filter(|&&w| w).count(), 25 + 40);
+    assert_eq!(report.seed, 25);
+    assert_eq!(report.free_wet, 40);
+}

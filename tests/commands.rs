@@ -1,0 +1,198 @@
+//! Smoke tests of what each command promises: `drum run` writes the files of
+//! the README's output table, `drum analyze` its fits and plots, `drum bench`
+//! its figures; `--seed` and `liquid.bridge_volume = "mean"` take effect.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn new(name: &str) -> Scratch {
+        let dir = std::env::temp_dir().join(format!("drum-cmd-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Scratch(dir)
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("scratch directory kept: {}", self.0.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+fn drum(args: &[&str]) -> Output {
+    let out = Command::new(env!("CARGO_BIN_EXE_drum"))
+        .args(args)
+        .output()
+        .expect("drum runs");
+    assert!(
+        out.status.success(),
+        "drum {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn small(dir: &Path, file: &str, edit: impl FnOnce(&mut drum::config::Config)) -> PathBuf {
+    let mut c = drum::config::preset("quick").unwrap();
+    c.name = "smoke".into();
+    c.particles.count = 400;
+    c.run.rotations = 2.6;
+    let w = c.wetting.as_mut().unwrap();
+    w.after_rotations = 0.5;
+    w.seed_granule = 30;
+    w.free_wet = 60;
+    edit(&mut c);
+    let path = dir.join(file);
+    std::fs::write(&path, toml::to_string(&c).unwrap()).unwrap();
+    path
+}
+
+fn final_hash(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .find_map(|l| l.strip_prefix("state_blake3=").map(str::to_string))
+        .expect("a final hash")
+}
+
+#[test]
+fn run_and_analyze_write_every_promised_file() {
+    let dir = Scratch::new("files");
+    let cfg = small(&dir.0, "small.toml", |_| {});
+    let out = dir.0.join("run");
+    let o = drum(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--threads",
+        "2",
+    ]);
+    let hash = final_hash(&o);
+    for f in [
+        "config.toml",
+        "resolved.toml",
+        "log.txt",
+        "summary.csv",
+        "events.csv",
+        "events.mcap",
+        "trajectory.h5",
+        "trajectory.xdmf",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let log = std::fs::read_to_string(out.join("log.txt")).unwrap();
+    assert!(log.starts_with("drum "), "{log}");
+    assert!(log.contains("settled after") && log.contains("wetted at rotation"));
+    assert!(
+        log.contains(&format!("state_blake3={hash}")),
+        "the log lacks the final hash"
+    );
+    let resolved = std::fs::read_to_string(out.join("resolved.toml")).unwrap();
+    for section in [
+        "[derived]",
+        "[stability]",
+        "steps_per_rotation",
+        "damping_guard_bound",
+    ] {
+        assert!(resolved.contains(section), "resolved.toml lacks {section}");
+    }
+    // config.toml re-runs to the same hash.
+    let again = drum(&[
+        "run",
+        out.join("config.toml").to_str().unwrap(),
+        "--out",
+        dir.0.join("again").to_str().unwrap(),
+    ]);
+    assert_eq!(final_hash(&again), hash);
+    drum(&["analyze", out.to_str().unwrap()]);
+    for f in ["fit.json", "granule_size.png", "accretion_erosion.png"] {
+        assert!(out.join(f).is_file(), "analyze wrote no {f}");
+    }
+    let fit: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).unwrap()).unwrap();
+    for key in ["growth_eq16", "erosion_eq17", "accretion_eq18", "model"] {
+        assert!(fit.get(key).is_some(), "fit.json lacks {key}");
+    }
+}
+
+#[test]
+fn seed_and_bridge_volume_take_effect() {
+    let dir = Scratch::new("seed");
+    let cfg = small(&dir.0, "small.toml", |c| c.run.rotations = 0.7);
+    let c = cfg.to_str().unwrap();
+    let run = |name: &str, extra: &[&str]| {
+        let mut args = vec!["run", c, "--out"];
+        let out = dir.0.join(name);
+        let o = out.to_str().unwrap().to_string();
+        args.push(&o);
+        args.extend_from_slice(extra);
+        (final_hash(&drum(&args)), out)
+    };
+    let (a, _) = run("a", &[]);
+    let (b, out_b) = run("b", &["--seed", "7"]);
+    assert_ne!(a, b, "--seed changed nothing");
+    let recorded = std::fs::read_to_string(out_b.join("config.toml")).unwrap();
+    assert!(
+        recorded.contains("seed = 7"),
+        "config.toml does not record the seed"
+    );
+    let mean = small(&dir.0, "mean.toml", |c| {
+        c.run.rotations = 0.7;
+        c.liquid.as_mut().unwrap().bridge_volume = drum::config::schema::BridgeVolume::Mean;
+    });
+    let out = dir.0.join("mean");
+    let o = drum(&[
+        "run",
+        mean.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_ne!(
+        final_hash(&o),
+        a,
+        "bridge_volume = \"mean\" changed nothing"
+    );
+    let smaller = drum::config::resolve(&drum::config::load_file(&cfg).unwrap()).unwrap();
+    let meaned = drum::config::resolve(&drum::config::load_file(&mean).unwrap()).unwrap();
+    let (vs, vm) = (
+        &smaller.liquid.as_ref().unwrap().bridge_volumes,
+        &meaned.liquid.as_ref().unwrap().bridge_volumes,
+    );
+    assert_eq!(vs[0], vm[0], "equal classes: the same volume either way");
+    assert!(
+        vm[2] > vs[2],
+        "an unequal pair: mean volume above the smaller one"
+    );
+}
+
+#[test]
+fn bench_reports_speed_and_phases() {
+    let dir = Scratch::new("bench");
+    let cfg = small(&dir.0, "small.toml", |c| c.wetting = None);
+    let o = drum(&[
+        "bench",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--threads",
+        "1,2",
+        "--steps",
+        "300",
+        "--warm-rotations",
+        "0.02",
+    ]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(text.matches("threads=").count(), 2, "{text}");
+    assert!(text.contains("phases [s]: kick+drift"), "{text}");
+    let last = text
+        .lines()
+        .find_map(|l| l.strip_prefix("particle_steps_per_s="))
+        .expect("a final speed line");
+    assert!(last.parse::<f64>().unwrap() > 0.0);
+}
