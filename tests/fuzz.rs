@@ -209,9 +209,12 @@ fn damaged_checkpoints_never_panic() {
         std::fs::write(&path, &bytes).unwrap();
         read_and_verify(&path)
     });
-    // Flips that land in unused bytes (padding, free space) leave a valid
-    // file; the rest are refused. Most bytes of the file are data.
-    assert!(accepted < n, "no damaged checkpoint was refused");
+    // The seal covers every byte but the rest of its own user block, so only
+    // flips there (the zero padding after the hash) leave a valid file.
+    assert!(
+        accepted < n / 10 + 1,
+        "{accepted} of {n} damaged checkpoints accepted"
+    );
     // Structural damage: a dataset or attribute removed, two datasets
     // swapped, a wrong schema version; each must be refused.
     let datasets = [
@@ -241,6 +244,11 @@ fn damaged_checkpoints_never_panic() {
             let file = hdf5_metno::File::open_rw(&path).unwrap();
             f(&file);
         }
+        // Re-sealed, so that the structure checks behind the seal are tested.
+        let mut bytes = std::fs::read(&path).unwrap();
+        bytes[..checkpoint::SEAL_LEN].fill(0);
+        std::fs::write(&path, &bytes).unwrap();
+        checkpoint::seal(&path).unwrap();
         read_and_verify(&path)
     };
     for name in datasets {

@@ -137,7 +137,7 @@ pub fn write(path: &Path, ckpt: &Checkpoint) -> Result<(), String> {
     let tmp = std::path::PathBuf::from(tmp);
     {
         let file = hdf5::File::with_options()
-            .with_fcpl(|p| p.obj_track_times(false))
+            .with_fcpl(|p| p.obj_track_times(false).userblock(SEAL_LEN as u64))
             .create(&tmp)
             .map_err(h5err(&tmp.display().to_string()))?;
         let s = &ckpt.snapshot;
@@ -206,6 +206,7 @@ pub fn write(path: &Path, ckpt: &Checkpoint) -> Result<(), String> {
         put_scalar(&g, "guard_min_scale", ckpt.guard.min_scale)?;
         file.flush().map_err(h5err("flush"))?;
     }
+    seal(&tmp)?;
     std::fs::rename(&tmp, path)
         .map_err(|e| format!("cannot rename {} to {}: {e}", tmp.display(), path.display()))
 }
@@ -261,7 +262,79 @@ fn table<T: serde::de::DeserializeOwned>(
 
 /// Reads a checkpoint; any missing, truncated or malformed part is an error
 /// naming it, never a panic.
+/// Length of the HDF5 user block that holds the file seal.
+pub const SEAL_LEN: usize = 512;
+/// First bytes of a sealed checkpoint.
+const SEAL_MAGIC: &[u8; 12] = b"drum-ckpt-1\n";
+
+/// Writes the seal into the user block of a finished checkpoint file: a
+/// magic string and the blake3 of every byte after the user block. A reader
+/// checks it before the HDF5 library parses anything, so a bit flip or a
+/// truncation is refused with a message instead of reaching the C library
+/// (which can crash on damaged metadata).
+pub fn seal(path: &Path) -> Result<(), String> {
+    use std::io::{Seek, SeekFrom, Write};
+    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    if bytes.len() < SEAL_LEN || bytes[..SEAL_LEN].iter().any(|&b| b != 0) {
+        return Err(format!("{}: no empty user block to seal", path.display()));
+    }
+    let hash = blake3::hash(&bytes[SEAL_LEN..]);
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    f.seek(SeekFrom::Start(0))
+        .and_then(|_| f.write_all(SEAL_MAGIC))
+        .and_then(|_| f.write_all(hash.to_hex().as_bytes()))
+        .and_then(|_| f.sync_all())
+        .map_err(|e| format!("cannot seal {}: {e}", path.display()))
+}
+
+/// Checks the seal of `path`; a file without one (written before seals) is
+/// passed to the HDF5 library as it is.
+fn check_seal(path: &Path) -> Result<(), String> {
+    let bytes = std::fs::read(path).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::NotFound {
+            format!("{}: no such checkpoint file", path.display())
+        } else {
+            format!("cannot read {}: {e}", path.display())
+        }
+    })?;
+    const HDF5_SIGNATURE: &[u8; 8] = b"\x89HDF\r\n\x1a\n";
+    if !bytes.starts_with(SEAL_MAGIC) {
+        // A file without a user block was written before seals; one with a
+        // user block (HDF5's superblock at 512) had a seal that is damaged.
+        let has_user_block = bytes.len() >= SEAL_LEN + 8
+            && &bytes[SEAL_LEN..SEAL_LEN + 8] == HDF5_SIGNATURE
+            && !bytes.starts_with(HDF5_SIGNATURE);
+        if has_user_block || bytes.starts_with(b"drum-ckpt") {
+            return Err(format!(
+                "{}: the checkpoint's seal is damaged or of an unknown version",
+                path.display()
+            ));
+        }
+        return Ok(());
+    }
+    let stored = &bytes[SEAL_MAGIC.len()..(SEAL_MAGIC.len() + 64).min(bytes.len())];
+    if bytes.len() <= SEAL_LEN {
+        return Err(format!(
+            "{}: truncated ({} bytes, the seal alone is {SEAL_LEN})",
+            path.display(),
+            bytes.len()
+        ));
+    }
+    let hash = blake3::hash(&bytes[SEAL_LEN..]);
+    if stored != hash.to_hex().as_bytes() {
+        return Err(format!(
+            "{}: the file's bytes do not match its seal (a bit flip or a truncation): the checkpoint is damaged",
+            path.display()
+        ));
+    }
+    Ok(())
+}
+
 pub fn read(path: &Path) -> Result<Checkpoint, String> {
+    check_seal(path)?;
     let file = hdf5::File::open(path).map_err(|e| {
         format!(
             "{} is not a readable HDF5 file (truncated or corrupted?): {e}",
