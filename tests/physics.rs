@@ -204,3 +204,45 @@ fn paper_damping_is_stable_where_explicit_damping_diverges() {
         "explicit damping stayed bounded ({explicit}): the test lost its point"
     );
 }
+
+/// `contact.damping = "restitution_clipped"`: the head-on collision of every
+/// pair of size classes (and so of size ratios 1, 2 and 3 in the quick
+/// preset) rebounds with the target e although the force is clipped at >= 0,
+/// where `restitution` (calibrated for the unclipped force) overshoots.
+#[test]
+fn clipped_restitution_mode_gives_the_target_for_every_class_pair() {
+    for target in [0.1, 0.5] {
+        let mut c = config::preset("quick").unwrap();
+        c.contact.damping = Some(config::schema::DampingModel::RestitutionClipped);
+        c.contact.restitution = Some(target);
+        c.contact.friction = 0.0;
+        c.time.dt_per_collision_time = 0.0005;
+        let params = resolve(&c).unwrap();
+        for classes in [[0u8, 0u8], [0, 1], [0, 2], [1, 2]] {
+            let speed = 0.02;
+            let r = params.classes[classes[0] as usize].radius;
+            let (mut engine, mut state) = facing_pair(params.clone(), classes, 0.01 * r, speed);
+            let mut touched = false;
+            for _ in 0..400_000 {
+                engine.step(&mut state);
+                let p = &state.particles;
+                let gap = (p.position[1] - p.position[0]).norm() - p.radius[0] - p.radius[1];
+                touched |= gap < 0.0;
+                if touched && gap > 0.0 {
+                    break;
+                }
+            }
+            let v = &state.particles.velocity;
+            let e = (v[1].x - v[0].x) / (2.0 * speed);
+            // dt = t_c/2000. The exact-decay coefficient (physics::damping)
+            // weakens a dashpot by about c dt/(2 m_eff), 0.4 % here for the
+            // overdamped e = 0.1 contact (zeta = 1.24), which raises e by
+            // about as much; the half-step dashpot adds O(dt/t_c). 1 % allows
+            // for both; at t_c/500 the first gives 1.0 % and this fails.
+            assert!(
+                (e - target).abs() < 0.01 * target,
+                "classes {classes:?}: e = {e}, target {target}"
+            );
+        }
+    }
+}

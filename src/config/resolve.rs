@@ -231,6 +231,49 @@ fn pair_radius(ra: f64, rb: f64) -> f64 {
     ra * rb / (ra + rb)
 }
 
+/// Restitution of a head-on linear spring-dashpot collision whose total
+/// normal force is clipped at >= 0, as a function of the damping ratio zeta
+/// alone. Underdamped: e = exp(-zeta (pi - 2 asin zeta) / sqrt(1 - zeta^2));
+/// critical: e^-2; overdamped (s = sqrt(zeta^2 - 1), roots r1,2 = -zeta +- s):
+/// the force k d + c d' vanishes at t = ln((1 + 2 zeta r2)/(1 + 2 zeta r1)) / (2 s)
+/// (time in units of 1/omega_0), and e = -d'(t) / v0.
+pub fn clipped_restitution(zeta: f64) -> f64 {
+    if zeta <= 0.0 {
+        return 1.0;
+    }
+    if zeta < 1.0 {
+        return (-zeta * (PI - 2.0 * zeta.asin()) / (1.0 - zeta * zeta).sqrt()).exp();
+    }
+    if zeta == 1.0 {
+        return (-2.0f64).exp();
+    }
+    let s = (zeta * zeta - 1.0).sqrt();
+    let (r1, r2) = (-zeta + s, -zeta - s);
+    let t = ((1.0 + 2.0 * zeta * r2) / (1.0 + 2.0 * zeta * r1)).ln() / (2.0 * s);
+    -(r1 * (r1 * t).exp() - r2 * (r2 * t).exp()) / (2.0 * s)
+}
+
+/// The damping ratio zeta whose clipped collision has restitution `e`
+/// (bisection on the monotonic [`clipped_restitution`], to 1e-14 in zeta).
+pub fn damping_ratio_for_clipped_restitution(e: f64) -> f64 {
+    if e >= 1.0 {
+        return 0.0;
+    }
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    while clipped_restitution(hi) > e {
+        hi *= 2.0;
+    }
+    while hi - lo > 1e-14 * hi {
+        let mid = 0.5 * (lo + hi);
+        if clipped_restitution(mid) > e {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
 /// Area of a circular segment of height `s * r` in a circle of radius r, over r^2.
 fn segment_area_fraction(s: f64) -> f64 {
     let c = 1.0 - s;
@@ -400,6 +443,7 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
             let damping_name = match damping {
                 DampingModel::Constant => "constant",
                 DampingModel::Restitution => "restitution",
+                DampingModel::RestitutionClipped => "restitution_clipped",
                 DampingModel::ClassSeries => "class_series",
             };
             let damping_why = format!("contact.damping = \"{damping_name}\"");
@@ -419,14 +463,27 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
                     )?;
                     (gn, gt, 0.0)
                 }
-                DampingModel::Restitution | DampingModel::ClassSeries => {
+                DampingModel::Restitution
+                | DampingModel::ClassSeries
+                | DampingModel::RestitutionClipped => {
                     let e = check_open_low(
                         "contact.restitution",
                         need("contact.restitution", c.restitution, &damping_why)?,
                         0.0,
                         1.0,
                     )?;
-                    (0.0, 0.0, damping_ratio_for_restitution(e))
+                    if damping == DampingModel::RestitutionClipped && e < 1e-3 {
+                        return Err(ConfigError::new(
+                            "contact.restitution",
+                            format!("value {e:?} is out of the allowed range [0.001, 1] for contact.damping = \"restitution_clipped\""),
+                        ));
+                    }
+                    let zeta = if damping == DampingModel::RestitutionClipped {
+                        damping_ratio_for_clipped_restitution(e)
+                    } else {
+                        damping_ratio_for_restitution(e)
+                    };
+                    (0.0, 0.0, zeta)
                 }
             };
             let class_c: Vec<f64> = classes
@@ -445,7 +502,9 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
                     let m_eff = ma * mb / (ma + mb);
                     let (gamma_n, gamma_t) = match damping {
                         DampingModel::Constant => (gn_const, gt_const),
-                        DampingModel::Restitution => (2.0 * zeta * (k_n * m_eff).sqrt(), 0.0),
+                        DampingModel::Restitution | DampingModel::RestitutionClipped => {
+                            (2.0 * zeta * (k_n * m_eff).sqrt(), 0.0)
+                        }
                         DampingModel::ClassSeries => {
                             let s = class_c[a] + class_c[b];
                             (
@@ -468,7 +527,9 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
                 let m_eff = classes[a].mass;
                 let (gamma_n, gamma_t) = match damping {
                     DampingModel::Constant => (gn_const, gt_const),
-                    DampingModel::Restitution => (2.0 * zeta * (k_n * m_eff).sqrt(), 0.0),
+                    DampingModel::Restitution | DampingModel::RestitutionClipped => {
+                        (2.0 * zeta * (k_n * m_eff).sqrt(), 0.0)
+                    }
                     DampingModel::ClassSeries => (class_c[a], 0.0),
                 };
                 walls.push(PairCoefficients {
@@ -732,4 +793,43 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
         liquid,
         wetting,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The clipped closed form against a fine explicit integration of
+    /// d'' = -(d + 2 zeta d') (omega_0 = 1, v0 = 1), stopped when the force
+    /// d + 2 zeta d' reaches zero; and its inverse.
+    #[test]
+    fn clipped_restitution_matches_the_integrated_collision_and_inverts() {
+        for zeta in [0.05, 0.3, 0.59, 0.9, 1.0, 1.24, 2.0, 4.0] {
+            let dt = 1e-6;
+            let (mut d, mut v) = (0.0f64, 1.0f64);
+            loop {
+                // velocity-Verlet with the force at the half-step velocity
+                let a = -(d + 2.0 * zeta * v);
+                let vh = v + 0.5 * dt * a;
+                d += vh * dt;
+                let a2 = -(d + 2.0 * zeta * vh);
+                v = vh + 0.5 * dt * a2;
+                if d > 0.0 && d + 2.0 * zeta * v <= 0.0 {
+                    break;
+                }
+            }
+            let e = clipped_restitution(zeta);
+            assert!(
+                (-v - e).abs() < 2e-5,
+                "zeta {zeta}: integrated {}, closed form {e}",
+                -v
+            );
+            let back = damping_ratio_for_clipped_restitution(e);
+            assert!(
+                (back - zeta).abs() < 1e-9 * zeta.max(1.0),
+                "zeta {zeta} -> {back}"
+            );
+        }
+        assert!((clipped_restitution(1.0 - 1e-9) - clipped_restitution(1.0 + 1e-9)).abs() < 1e-6);
+    }
 }

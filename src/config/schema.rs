@@ -185,8 +185,15 @@ fn default_gravity() -> f64 {
 pub enum DampingModel {
     /// `gamma_n`, `gamma_t` [N s/m] for every pair and wall (Table 1).
     Constant,
-    /// gamma_n = 2 zeta sqrt(k_n m_eff) per pair, zeta from `restitution`; gamma_t = 0.
+    /// gamma_n = 2 zeta sqrt(k_n m_eff) per pair, zeta from `restitution` for
+    /// the unclipped force; gamma_t = 0. With the force clipped at >= 0 the
+    /// real restitution is higher (0.253 for a target of 0.1).
     Restitution,
+    /// As `restitution`, but zeta solved so that the clipped force (drum's
+    /// rule: a contact never pulls) gives the target e, for every pair of
+    /// classes and for walls; gamma_t = 0. Targets below e^-2 = 0.135 need
+    /// an overdamped contact (zeta > 1).
+    RestitutionClipped,
     /// LIGGGHTS/YADE style: c_i = 2 zeta sqrt(2 k_n m_i) per class, combined in series
     /// c_ij = c_i c_j / (c_i + c_j); a wall contact takes c_i; gamma_t = 0.
     ClassSeries,
