@@ -112,18 +112,41 @@ fn resume_is_bitwise_the_uninterrupted_run_and_corruption_is_caught() {
     let at = bytes.len() / 3;
     flipped[at] ^= 0x40;
     std::fs::write(&damaged, &flipped).unwrap();
-    let out_damaged = drum(&["inspect", "--verify", damaged.to_str().unwrap()]);
-    assert!(!out_damaged.status.success());
-    assert!(!String::from_utf8_lossy(&out_damaged.stderr).contains("panicked"));
+    clean_error(
+        &drum(&["inspect", "--verify", damaged.to_str().unwrap()]),
+        "do not match its seal",
+    );
+    // ... and, behind the seal, the state hash catches the same damage in a
+    // file whose seal was rewritten after it (a tool that edited the data).
+    let resealed = dir.join("resealed.h5");
+    flipped[..drum::io::checkpoint::SEAL_LEN].fill(0);
+    std::fs::write(&resealed, &flipped).unwrap();
+    drum::io::checkpoint::seal(&resealed).unwrap();
+    let out = drum(&["inspect", "--verify", resealed.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("state_blake3 mismatch") || err.contains("dataset"),
+        "{err}"
+    );
 
     // ... and a truncated file is a clear error.
-    let truncated = dir.join("truncated.h5");
+    let truncated = dir.join("cut.h5");
     std::fs::write(&truncated, &bytes[..bytes.len() / 2]).unwrap();
     clean_error(
         &drum(&["inspect", truncated.to_str().unwrap()]),
-        "truncated",
+        "truncated: ",
     );
-    clean_error(&drum(&["resume", truncated.to_str().unwrap()]), "truncated");
+    clean_error(
+        &drum(&["resume", truncated.to_str().unwrap()]),
+        "truncated: ",
+    );
+    // A missing file is named as missing, not as damaged.
+    let missing = dir.join("missing.h5");
+    clean_error(
+        &drum(&["resume", missing.to_str().unwrap()]),
+        "no such checkpoint file",
+    );
     // Not an HDF5 file at all.
     let junk = dir.join("junk.h5");
     std::fs::write(&junk, b"not hdf5").unwrap();

@@ -268,7 +268,8 @@ pub const SEAL_LEN: usize = 512;
 const SEAL_MAGIC: &[u8; 12] = b"drum-ckpt-1\n";
 
 /// Writes the seal into the user block of a finished checkpoint file: a
-/// magic string and the blake3 of every byte after the user block. A reader
+/// magic string, the blake3 of every byte after the user block and the file
+/// length. A reader
 /// checks it before the HDF5 library parses anything, so a bit flip or a
 /// truncation is refused with a message instead of reaching the C library
 /// (which can crash on damaged metadata).
@@ -286,6 +287,7 @@ pub fn seal(path: &Path) -> Result<(), String> {
     f.seek(SeekFrom::Start(0))
         .and_then(|_| f.write_all(SEAL_MAGIC))
         .and_then(|_| f.write_all(hash.to_hex().as_bytes()))
+        .and_then(|_| f.write_all(format!(" {}\n", bytes.len()).as_bytes()))
         .and_then(|_| f.sync_all())
         .map_err(|e| format!("cannot seal {}: {e}", path.display()))
 }
@@ -315,7 +317,20 @@ fn check_seal(path: &Path) -> Result<(), String> {
         }
         return Ok(());
     }
-    let stored = &bytes[SEAL_MAGIC.len()..(SEAL_MAGIC.len() + 64).min(bytes.len())];
+    let seal_end = (SEAL_MAGIC.len() + 96).min(bytes.len());
+    let seal_text = String::from_utf8_lossy(&bytes[SEAL_MAGIC.len()..seal_end]);
+    let mut fields = seal_text.split_whitespace();
+    let stored = fields.next().unwrap_or("").as_bytes().to_vec();
+    let length: Option<usize> = fields.next().and_then(|l| l.parse().ok());
+    if let Some(length) = length {
+        if bytes.len() < length {
+            return Err(format!(
+                "{}: truncated: {} of its {length} bytes are there",
+                path.display(),
+                bytes.len()
+            ));
+        }
+    }
     if bytes.len() <= SEAL_LEN {
         return Err(format!(
             "{}: truncated ({} bytes, the seal alone is {SEAL_LEN})",
@@ -326,7 +341,7 @@ fn check_seal(path: &Path) -> Result<(), String> {
     let hash = blake3::hash(&bytes[SEAL_LEN..]);
     if stored != hash.to_hex().as_bytes() {
         return Err(format!(
-            "{}: the file's bytes do not match its seal (a bit flip or a truncation): the checkpoint is damaged",
+            "{}: the file's bytes do not match its seal (blake3 of the content): the checkpoint is damaged",
             path.display()
         ));
     }

@@ -144,6 +144,8 @@ def read_branch(path: Path, wet_end: float):
     if last["rotation"] < wet_end - 0.01:
         return None, f"incomplete: reaches rotation {last['rotation']:.3f} < {wet_end}"
     n_wet = float(last["rotation_since_wetting"])
+    if abs(n_wet - round(n_wet)) < 0.01:  # 1.9999994 is two rotations
+        n_wet = float(round(n_wet))
     out = {"wet_rotations": n_wet, "wet_rows": len(wet)}
     notes = []
     for key, _, how in OBSERVABLES:
