@@ -250,7 +250,121 @@ pub fn fit_accretion(
     )
 }
 
-/// All three fits.
+/// Gauss-Newton with a Levenberg damping for one parameter, central
+/// differences; returns (k, variance, residuals, converged).
+fn one_parameter_fit(
+    xs: &[f64],
+    ys: &[f64],
+    f: &dyn Fn(f64, f64) -> f64,
+    start: f64,
+) -> (f64, f64, Vec<f64>, bool) {
+    let residuals =
+        |k: f64| -> Vec<f64> { xs.iter().zip(ys).map(|(&x, &y)| y - f(x, k)).collect() };
+    let cost = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
+    let mut k = start;
+    let mut r = residuals(k);
+    let mut c = cost(&r);
+    let mut lambda = 1e-3;
+    let mut converged = false;
+    let slope = |k: f64| -> Vec<f64> {
+        let h = 1e-6 * k.abs().max(1e-6);
+        xs.iter()
+            .map(|&x| (f(x, k + h) - f(x, k - h)) / (2.0 * h))
+            .collect()
+    };
+    for _ in 0..500 {
+        let j = slope(k);
+        let a: f64 = j.iter().map(|v| v * v).sum();
+        let g: f64 = j.iter().zip(&r).map(|(v, ri)| v * ri).sum();
+        if a == 0.0 || !a.is_finite() {
+            break;
+        }
+        let step = g / (a * (1.0 + lambda));
+        let trial = k + step;
+        let tr = residuals(trial);
+        let tc = cost(&tr);
+        if tc.is_finite() && tc <= c {
+            let small = step.abs() <= 1e-12 * k.abs().max(1e-12);
+            let gain = c - tc;
+            k = trial;
+            r = tr;
+            c = tc;
+            lambda = (lambda * 0.3).max(1e-12);
+            if small || gain <= 1e-15 * c.max(1e-300) {
+                converged = true;
+                break;
+            }
+        } else {
+            lambda *= 10.0;
+            if lambda > 1e12 {
+                converged = true;
+                break;
+            }
+        }
+    }
+    let a: f64 = slope(k).iter().map(|v| v * v).sum();
+    let dof = (xs.len() as f64 - 1.0).max(1.0);
+    let var = if a > 0.0 { c / dof / a } else { f64::NAN };
+    (k, var, r, converged)
+}
+
+/// Eq. (18) fitted to N+ for k+ alone, with k- fixed (the paper's second
+/// step, after k- from eq. 17). The reported k- and its error are the fixed
+/// value's.
+pub fn fit_accretion_fixed_k_minus(
+    model: &Model,
+    n_r: &[f64],
+    n_plus: &[f64],
+    erosion: &FitResult,
+) -> FitResult {
+    let m = *model;
+    let k_minus = erosion.k_minus;
+    let s = start(model, n_r, n_plus, k_minus);
+    let (k_plus, var, residuals, converged) = one_parameter_fit(
+        n_r,
+        n_plus,
+        &move |x, kp| m.accretions(x, kp, k_minus),
+        s[0],
+    );
+    FitResult {
+        equation: "18".into(),
+        k_plus: Some(k_plus),
+        k_plus_std_error: Some(var.sqrt()),
+        k_minus,
+        k_minus_std_error: erosion.k_minus_std_error,
+        rms_residual: rms(&residuals),
+        residuals,
+        points: n_r.len(),
+        converged,
+    }
+}
+
+/// The paper's procedure (section 3): k- from eq. (17) on the erosion series
+/// (restricted to `window` of N_r when given, for a non-linear erosion as in
+/// Fig. 10), then k+ from eq. (18) with that k- fixed; eq. (16) on N_g with
+/// both free as a third estimate. Returns [eq. 16, eq. 17, eq. 18 with k- fixed].
+pub fn fit_paper(
+    model: &Model,
+    n_r: &[f64],
+    n_g: &[f64],
+    n_plus: &[f64],
+    n_minus: &[f64],
+    window: Option<(f64, f64)>,
+) -> [FitResult; 3] {
+    let (wx, wy): (Vec<f64>, Vec<f64>) = n_r
+        .iter()
+        .zip(n_minus)
+        .filter(|(x, _)| window.is_none_or(|(a, b)| **x >= a && **x <= b))
+        .map(|(x, y)| (*x, *y))
+        .unzip();
+    let erosion = fit_erosion(&wx, &wy);
+    let accretion = fit_accretion_fixed_k_minus(model, n_r, n_plus, &erosion);
+    let s = start(model, n_r, n_plus, erosion.k_minus);
+    let growth = fit_growth(model, n_r, n_g, s);
+    [growth, erosion, accretion]
+}
+
+/// All three fits, each free (eq. 18 with k+ and k- both fitted).
 pub fn fit_all(
     model: &Model,
     n_r: &[f64],
@@ -268,6 +382,26 @@ pub fn fit_all(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The paper's procedure on exact synthetic data recovers k+ and k-.
+    #[test]
+    fn paper_procedure_recovers_known_rates() {
+        let model = Model {
+            n_wet: 300.0,
+            n_g0: 100.0,
+        };
+        let (kp, km) = (120.0, 4.0);
+        let n_r: Vec<f64> = (0..=40).map(|k| k as f64 * 0.5).collect();
+        let n_g: Vec<f64> = n_r.iter().map(|&x| model.granule_size(x, kp, km)).collect();
+        let n_minus: Vec<f64> = n_r.iter().map(|&x| model.erosions(x, km)).collect();
+        let n_plus: Vec<f64> = n_r.iter().map(|&x| model.accretions(x, kp, km)).collect();
+        let [g, e, a] = fit_paper(&model, &n_r, &n_g, &n_plus, &n_minus, Some((0.0, 10.0)));
+        assert!((e.k_minus - km).abs() < 1e-9);
+        assert!((a.k_plus.unwrap() - kp).abs() < 1e-6 * kp, "{:?}", a.k_plus);
+        assert_eq!(a.k_minus, e.k_minus);
+        assert!((g.k_plus.unwrap() - kp).abs() < 1e-4 * kp);
+        assert_eq!(e.points, 21, "the window keeps N_r in [0, 10]");
+    }
 
     /// Synthetic data from eq. (16)-(18) with known k+ and k-: the fits
     /// recover them (exactly without noise, within 3 standard errors with

@@ -25,16 +25,38 @@ pub struct Analysis {
     pub model: Model,
     /// First and last N_r of the fitted series.
     pub rotations_since_wetting: Vec<f64>,
+    /// How the three numbers below were obtained.
+    pub procedure: String,
+    /// Eq. (16) on N_g, k+ and k- free (the third estimate).
     pub growth_eq16: FitResult,
+    /// Eq. (17) on N- (within `erosion_window` when given).
     pub erosion_eq17: FitResult,
+    /// Eq. (18) on N+ for k+, with k- fixed at eq. (17)'s (the paper's procedure).
     pub accretion_eq18: FitResult,
+    /// Eq. (18) with k+ and k- both free (for comparison).
+    pub accretion_eq18_free: FitResult,
+    /// The N_r window of the erosion fit, if any.
+    pub erosion_window: Option<(f64, f64)>,
     /// Asymptotic granule size N_w (1 - k-/k+) from the eq. (16) fit.
     pub asymptotic_granule_size: f64,
-    /// `events.csv` (a point after every event) or `summary.csv` (one per rotation).
+    /// `summary.csv` (one point per rotation, the paper's, default) or
+    /// `events.csv` (a point after every event).
     pub data: String,
 }
 
-pub const FIT_SCHEMA_VERSION: u32 = 1;
+/// Version 2: the paper's procedure (k- from eq. 17, then k+ from eq. 18
+/// with k- fixed), per-rotation points by default, the free eq. (18) fit
+/// beside it.
+pub const FIT_SCHEMA_VERSION: u32 = 2;
+
+/// Which points the fits use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Points {
+    /// One per rotation (summary.csv), as the paper's figures.
+    Rotations,
+    /// One after every accretion or erosion (events.csv).
+    Events,
+}
 
 /// Reads the granule columns of `summary.csv` (typed rows, `io::summary`).
 pub fn read_summary(path: &Path) -> Result<(Model, Series), String> {
@@ -119,15 +141,27 @@ pub fn read_events(path: &Path, model: &Model, summary: &Series) -> Result<Serie
     Ok(series)
 }
 
-pub fn analyze(run_dir: &Path) -> Result<Analysis, String> {
+pub fn analyze(
+    run_dir: &Path,
+    points: Points,
+    erosion_window: Option<(f64, f64)>,
+) -> Result<Analysis, String> {
     let (model, summary) = read_summary(&run_dir.join("summary.csv"))?;
     let events = run_dir.join("events.csv");
-    let s = if events.exists() {
-        read_events(&events, &model, &summary)?
-    } else {
-        summary
+    let s = match points {
+        Points::Events => read_events(&events, &model, &summary)?,
+        Points::Rotations => summary,
     };
-    let [growth, erosion, accretion] =
+    let [growth, erosion, accretion] = fit::fit_paper(
+        &model,
+        &s.n_r,
+        &s.n_g,
+        &s.n_plus,
+        &s.n_minus,
+        erosion_window,
+    )
+    .map(FitResult::trimmed);
+    let [_, _, accretion_free] =
         fit::fit_all(&model, &s.n_r, &s.n_g, &s.n_plus, &s.n_minus).map(FitResult::trimmed);
     let asymptote = growth
         .k_plus
@@ -136,14 +170,16 @@ pub fn analyze(run_dir: &Path) -> Result<Analysis, String> {
         schema_version: FIT_SCHEMA_VERSION,
         model,
         rotations_since_wetting: summary_rotations(&s),
+        procedure: "paper (section 3): k- from eq. (17) by least squares through the origin on N-; k+ from eq. (18) on N+ with that k- fixed (Gauss-Newton); eq. (16) on N_g with k+ and k- free (Levenberg-Marquardt) as a third estimate; errors: one standard error from the fit's covariance".into(),
         growth_eq16: growth,
         erosion_eq17: erosion,
         accretion_eq18: accretion,
+        accretion_eq18_free: accretion_free,
+        erosion_window,
         asymptotic_granule_size: asymptote,
-        data: if events.exists() {
-            "events.csv"
-        } else {
-            "summary.csv"
+        data: match points {
+            Points::Events => "events.csv",
+            Points::Rotations => "summary.csv",
         }
         .to_string(),
     };
