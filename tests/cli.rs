@@ -196,3 +196,68 @@ fn bad_checkpoint_cadence_and_missing_checkpoint_are_refused() {
         &["/nonexistent/rot_0001.h5", "not a readable HDF5 file"],
     );
 }
+
+/// `--set` overrides are applied and recorded; a run estimated at over 24 h
+/// needs `--yes` and creates nothing without it; few steps per collision are
+/// pointed out; an unknown flag gets no inapplicable clap tip; a too-large
+/// `wetting.free_wet` names that key.
+#[test]
+fn set_cost_estimate_and_messages() {
+    let dir = scratch("set");
+    let out = dir.join("run");
+    let o = drum(&[
+        "run",
+        "--preset",
+        "quick",
+        "--set",
+        "particles.count=300",
+        "--set",
+        "run.rotations=0.05",
+        "--set",
+        "wetting.seed_granule=20",
+        "--set",
+        "wetting.free_wet=30",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let recorded = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    assert!(recorded.contains("count = 300") && recorded.contains("rotations = 0.05"));
+    let log = std::fs::read_to_string(out.join("log.txt")).unwrap();
+    assert!(
+        log.contains("cost: ") && log.contains("particle-steps"),
+        "{log}"
+    );
+
+    let long = dir.join("long");
+    let o = drum(&[
+        "run",
+        "--preset",
+        "quick",
+        "--set",
+        "particles.d_min_um=0.1",
+        "--out",
+        long.to_str().unwrap(),
+    ]);
+    assert_clean_error(&o, 2, &["cost: ", "--yes"]);
+    assert!(!long.exists(), "a refused run created its directory");
+
+    let text = String::from_utf8_lossy(&drum(&["config", "--preset", "paper"]).stdout).to_string();
+    assert!(
+        text.contains("# cost: ") && text.contains("fewer than 10 steps"),
+        "{text}"
+    );
+
+    let o = drum(&["run", "--np", "3"]);
+    assert_clean_error(&o, 2, &["unknown option `--np`"]);
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("-- --np"));
+
+    let o = drum(&[
+        "config",
+        "--preset",
+        "quick",
+        "--set",
+        "wetting.free_wet=2000",
+    ]);
+    assert_clean_error(&o, 2, &["`wetting.free_wet`", "value 2000 ", "[0, 900]"]);
+}

@@ -24,12 +24,16 @@ pub struct BenchArgs {
     /// Untimed rotations after spin-up, so that the timed flow is established.
     #[arg(long, default_value_t = 1.0)]
     pub warm_rotations: f64,
+    /// Override one config key, `section.key=value`, repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
 }
 
 pub fn run(args: BenchArgs) -> Result<(), Failure> {
     let config = super::ConfigSource {
         config: args.config.clone(),
         preset: args.preset.clone(),
+        set: args.set.clone(),
     }
     .load("bench-liggghts")?;
     let params = resolve(&config)?;
@@ -72,6 +76,7 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
         })
         .map_err(|e| Failure::runtime(e.0))?;
     let mut last = 0.0;
+    let mut measured: Vec<(usize, f64)> = Vec::new();
     let start_state = sim.state.clone();
     let start_engine = sim.engine.clone();
     for &t in &threads {
@@ -86,6 +91,7 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
         });
         let wall = wall.map_err(|e| Failure::runtime(e.0))?;
         last = n as f64 * args.steps as f64 / wall;
+        measured.push((t, last));
         println!(
             "threads={t} particles={n} steps={} wall_s={wall:.3} neighbour_builds={} particle_steps_per_s={last:.4e}",
             args.steps, sim.totals.rebuilds
@@ -95,6 +101,27 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
             "  phases [s]: kick+drift {:.3}, neighbours {:.3}, pair forces {:.3}, walls+sums {:.3}, rescale+commit {:.3}, gather+kick {:.3}",
             tm.kick_and_drift, tm.neighbours, tm.pair_forces, tm.walls_and_sums, tm.rescale_and_commit, tm.gather_and_kick
         );
+    }
+    if let Some(path) = super::speed_file() {
+        let mut t = std::fs::read_to_string(&path)
+            .ok()
+            .and_then(|x| x.parse::<toml::Table>().ok())
+            .unwrap_or_default();
+        for (threads, speed) in &measured {
+            t.insert(format!("threads_{threads}"), toml::Value::Float(*speed));
+        }
+        t.insert("deck".into(), toml::Value::String(config.name.clone()));
+        let written = path
+            .parent()
+            .map(std::fs::create_dir_all)
+            .transpose()
+            .ok()
+            .and_then(|_| {
+                crate::io::write_atomic(&path, toml::to_string(&t).ok()?.as_bytes()).ok()
+            });
+        if written.is_some() {
+            println!("speed kept in {} for cost estimates", path.display());
+        }
     }
     println!("particle_steps_per_s={last:.4e}");
     Ok(())

@@ -50,22 +50,52 @@ pub enum Command {
 pub struct ConfigSource {
     /// TOML configuration file.
     pub config: Option<PathBuf>,
-    /// Built-in preset (paper, quick, bench-liggghts).
+    /// Built-in preset (paper, paper-protocol, quick, bench-liggghts).
     #[arg(long)]
     pub preset: Option<String>,
+    /// Override one key, `section.key=value` (a TOML value; bare words are
+    /// strings), repeatable; recorded in the run's config.toml.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
 }
 
 impl ConfigSource {
     pub fn load(&self, default_preset: &str) -> Result<Config, ConfigError> {
-        match (&self.config, &self.preset) {
-            (Some(_), Some(_)) => Err(ConfigError::new(
-                "--preset",
-                "give either a CONFIG file or --preset, not both",
-            )),
-            (Some(path), None) => config::load_file(path),
-            (None, Some(name)) => config::preset(name),
-            (None, None) => config::preset(default_preset),
+        let base = match (&self.config, &self.preset) {
+            (Some(_), Some(_)) => {
+                return Err(ConfigError::new(
+                    "--preset",
+                    "give either a CONFIG file or --preset, not both",
+                ))
+            }
+            (Some(path), None) => {
+                if self.set.is_empty() {
+                    return config::load_file(path);
+                }
+                path.to_string_lossy().into_owned()
+            }
+            (None, Some(name)) => name.clone(),
+            (None, None) => default_preset.to_string(),
+        };
+        if self.set.is_empty() {
+            return config::preset(&base);
         }
+        let mut overrides = toml::Table::new();
+        for item in &self.set {
+            let (key, value) = item.split_once('=').ok_or_else(|| {
+                ConfigError::new(
+                    "--set",
+                    format!("value {item:?} is not KEY=VALUE (e.g. --set particles.count=2000)"),
+                )
+            })?;
+            let (key, value) = (key.trim(), value.trim());
+            let parsed = toml::from_str::<toml::Table>(&format!("v = {value}"))
+                .ok()
+                .and_then(|mut t| t.remove("v"))
+                .unwrap_or_else(|| toml::Value::String(value.to_string()));
+            overrides.insert(key.to_string(), parsed);
+        }
+        config::load_with_overrides(&base, &overrides)
     }
 }
 
@@ -93,6 +123,71 @@ impl Failure {
     }
 }
 
+/// Where `drum bench` keeps this machine's last measured speed.
+pub fn speed_file() -> Option<PathBuf> {
+    let base = std::env::var_os("XDG_CACHE_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")))?;
+    Some(base.join("drum").join("speed.toml"))
+}
+
+/// Particle-steps per second for `threads` threads and where the figure
+/// comes from: the last `drum bench` on this machine, else the README's
+/// measurement (2026-12-14, 2-core machine).
+pub fn measured_speed(threads: usize) -> (f64, String) {
+    if let Some(path) = speed_file() {
+        if let Ok(text) = std::fs::read_to_string(&path) {
+            if let Ok(t) = text.parse::<toml::Table>() {
+                let key = format!("threads_{threads}");
+                if let Some(v) = t.get(&key).and_then(|v| v.as_float()) {
+                    return (
+                        v,
+                        format!("the last `drum bench` on this machine ({})", path.display()),
+                    );
+                }
+            }
+        }
+    }
+    let v = if threads >= 2 { 1.55e7 } else { 8.6e6 };
+    (
+        v,
+        "the README's measurement on a 2-core machine (run `drum bench` to measure this one)"
+            .into(),
+    )
+}
+
+/// Longest estimated run started without `--yes` [h].
+pub const COST_LIMIT_HOURS: f64 = 24.0;
+
+/// The cost line printed before a run, and whether it needs `--yes`.
+pub fn cost_report(cost: &crate::simulation::Cost, threads: usize) -> (String, bool) {
+    let (speed, source) = measured_speed(threads);
+    let hours = cost.particle_steps / speed / 3600.0;
+    let mut text = format!(
+        "cost: {:.3e} steps ({:.0} per rotation{}), {:.3e} particle-steps; about {} at {speed:.3e} particle-steps/s ({source})",
+        cost.settle_steps + cost.rotation_steps,
+        cost.steps_per_rotation,
+        if cost.settle_steps > 0.0 {
+            format!(", settling at least {:.3e}", cost.settle_steps)
+        } else {
+            String::new()
+        },
+        cost.particle_steps,
+        if hours < 1.0 {
+            format!("{:.0} min", hours * 60.0)
+        } else {
+            format!("{hours:.1} h")
+        }
+    );
+    if cost.steps_per_collision < 10.0 {
+        text.push_str(&format!(
+            "\nnote: t_c/dt = {:.2}: fewer than 10 steps resolve a collision of the smallest pair; explicit contacts are then stiff and the stability guard scales them (summary.csv reports guard_scaled_fraction)",
+            cost.steps_per_collision
+        ));
+    }
+    (text, hours > COST_LIMIT_HOURS)
+}
+
 pub fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, Failure> {
     let n = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     if n == 0 || n > 1024 {
@@ -107,8 +202,49 @@ pub fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, Failure>
         .map_err(|e| Failure::runtime(format!("cannot start {n} threads: {e}")))
 }
 
+/// Prints clap's help and version as they are, and its errors as one line
+/// without tips that do not apply (clap suggests `-- --flag` for any
+/// unknown flag).
+fn parse_error(e: clap::Error) -> ExitCode {
+    use clap::error::{ContextKind, ContextValue, ErrorKind};
+    match e.kind() {
+        ErrorKind::DisplayHelp
+        | ErrorKind::DisplayVersion
+        | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        ErrorKind::UnknownArgument => {
+            let arg = match e.get(ContextKind::InvalidArg) {
+                Some(ContextValue::String(a)) => a.clone(),
+                _ => "?".into(),
+            };
+            let hint = match e.get(ContextKind::SuggestedArg) {
+                Some(ContextValue::String(s)) => format!(" (did you mean `{s}`?)"),
+                _ => String::new(),
+            };
+            eprintln!(
+                "drum: unknown option `{arg}`{hint}; `drum help <command>` lists the options"
+            );
+        }
+        _ => {
+            let text = e.render().to_string();
+            let first = text
+                .lines()
+                .find(|l| !l.trim().is_empty())
+                .unwrap_or("invalid arguments")
+                .trim_start_matches("error: ");
+            eprintln!("drum: {first}; `drum help <command>` lists the options");
+        }
+    }
+    ExitCode::from(2)
+}
+
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return parse_error(e),
+    };
     let result = match cli.command {
         Command::Run(args) => run::run(args),
         Command::Config(args) => config_cmd::run(args),

@@ -100,5 +100,11 @@ pub fn run(args: ResumeArgs) -> Result<(), Failure> {
         out.display(),
         pool.current_num_threads()
     );
-    execute_into(run, &out, args.output.force, &pool, header)
+    execute_into(
+        run,
+        &out,
+        (args.output.force, args.output.yes),
+        &pool,
+        header,
+    )
 }

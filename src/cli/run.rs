@@ -39,6 +39,9 @@ pub struct OutputArgs {
     /// spin-up); a resume inherits the checkpoint's cadence unless given.
     #[arg(long)]
     pub checkpoint_every: Option<String>,
+    /// Start even if the estimated cost exceeds 24 hours.
+    #[arg(long)]
+    pub yes: bool,
 }
 
 impl OutputArgs {
@@ -171,15 +174,32 @@ pub fn interrupt_flag() -> Result<Arc<AtomicBool>, Failure> {
 pub fn execute_into(
     run: Run,
     dir: &Path,
-    force: bool,
+    (force, yes): (bool, bool),
     pool: &rayon::ThreadPool,
     header: String,
 ) -> Result<(), Failure> {
+    let threads = pool.current_num_threads();
+    let cost = crate::simulation::Cost::of(
+        &run.params,
+        run.resumed_from.as_ref().map(|r| r.rotation),
+        run.until_rotation,
+    );
+    let (cost_text, too_long) = super::cost_report(&cost, threads);
+    if too_long && !yes {
+        return Err(Failure {
+            message: format!(
+                "{cost_text}; over {} h: check the configuration's units, or pass --yes to start it",
+                super::COST_LIMIT_HOURS
+            ),
+            code: 2,
+        });
+    }
     let mut writer =
         RunDirWriter::create(dir, force, &run.config, &run.params).map_err(Failure::runtime)?;
     let mut console = ConsoleProgress::new(run.params.n_particles());
     writer.set_echo(console.echo());
     writer.log(&header);
+    writer.log(&cost_text);
     let result = pool.install(|| run.execute(&mut [&mut writer, &mut console]));
     let last = writer.last_checkpoint.clone();
     match result {
@@ -242,5 +262,11 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
         dir.display(),
         pool.current_num_threads()
     );
-    execute_into(run, &dir, args.output.force, &pool, header)
+    execute_into(
+        run,
+        &dir,
+        (args.output.force, args.output.yes),
+        &pool,
+        header,
+    )
 }

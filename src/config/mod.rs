@@ -14,6 +14,10 @@ pub const PRESETS: &[(&str, &str)] = &[
     ("paper", include_str!("../../runs/paper.toml")),
     ("quick", include_str!("../../runs/quick.toml")),
     (
+        "paper-protocol",
+        include_str!("../../runs/paper-protocol.toml"),
+    ),
+    (
         "bench-liggghts",
         include_str!("../../runs/bench-liggghts.toml"),
     ),

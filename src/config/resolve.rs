@@ -189,6 +189,9 @@ pub struct Params {
     pub rotations: f64,
     /// Trajectory frames per rotation (0: none).
     pub frames_per_rotation: u64,
+    /// Steps between granule membership samples (1: every step, where only
+    /// steps whose bridges changed need one).
+    pub granule_interval_steps: u64,
     pub liquid: Option<LiquidParams>,
     pub wetting: Option<WettingParams>,
 }
@@ -666,12 +669,23 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
                 ));
             }
             let after = check_range("wetting.after_rotations", wc.after_rotations, 0.0, 1e6)?;
-            if wc.seed_granule < 1 || wc.seed_granule + wc.free_wet > n as u64 {
+            if wc.seed_granule < 1 || wc.seed_granule > n as u64 {
                 return Err(ConfigError::new(
                     "wetting.seed_granule",
                     format!(
-                        "value {} (+ wetting.free_wet = {}) is out of the allowed range: 1 <= seed_granule and seed_granule + free_wet <= particles.count = {n}",
-                        wc.seed_granule, wc.free_wet
+                        "value {} is out of the allowed range [1, {n}] (particles.count)",
+                        wc.seed_granule
+                    ),
+                ));
+            }
+            if wc.seed_granule + wc.free_wet > n as u64 {
+                return Err(ConfigError::new(
+                    "wetting.free_wet",
+                    format!(
+                        "value {} is out of the allowed range [0, {}] (particles.count {n} - wetting.seed_granule {})",
+                        wc.free_wet,
+                        n as u64 - wc.seed_granule,
+                        wc.seed_granule
                     ),
                 ));
             }
@@ -745,6 +759,21 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
         ));
     }
     let mean_mass = total_mass / n as f64;
+    let samples = r.granule_samples_per_rotation;
+    if samples as f64 > period / dt {
+        return Err(ConfigError::new(
+            "run.granule_samples_per_rotation",
+            format!(
+                "value {samples} is out of the allowed range [0, {:.0}] (steps per rotation; 0 samples every step)",
+                period / dt
+            ),
+        ));
+    }
+    let granule_interval_steps = if samples == 0 {
+        1
+    } else {
+        ((period / dt / samples as f64).round() as u64).max(1)
+    };
     // The most steps a run of this configuration can take (settling at its
     // longest, then the rotations): refused above MAX_RUN_STEPS, which no
     // machine finishes (10^11 steps of 5000 particles at 10^7 particle-steps
@@ -790,6 +819,7 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
         surface_bin,
         rotations,
         frames_per_rotation,
+        granule_interval_steps,
         liquid,
         wetting,
     })

@@ -292,6 +292,14 @@ pub struct RunConfig {
     /// Trajectory frames per drum rotation (0: no trajectory).
     #[serde(default = "default_frames")]
     pub frames_per_rotation: u64,
+    /// How often per rotation granule membership is sampled for accretion
+    /// and erosion events (0: every step, the raw count).
+    #[serde(default = "default_granule_samples")]
+    pub granule_samples_per_rotation: u64,
+}
+
+fn default_granule_samples() -> u64 {
+    0
 }
 
 fn default_frames() -> u64 {
@@ -308,6 +316,7 @@ impl Default for RunConfig {
             skin_per_d_min: default_skin(),
             surface_bin_per_d_min: default_surface_bin(),
             frames_per_rotation: default_frames(),
+            granule_samples_per_rotation: default_granule_samples(),
         }
     }
 }

@@ -140,8 +140,20 @@ impl Simulation {
                 let report = self.engine.step(&mut self.state);
                 self.totals.add(&report);
                 self.guard.add(&report);
-                if report.bridges_changed && self.state.wetting.is_some() {
-                    self.track_granule();
+                if let Some(w) = self.state.wetting {
+                    // Sampled membership: at every sample step (so that a
+                    // particle that brushes the granule between two samples
+                    // is not counted), or, sampling every step, whenever a
+                    // bridge formed or broke (the same events, cheaper).
+                    let interval = self.params().granule_interval_steps;
+                    let due = if interval <= 1 {
+                        report.bridges_changed
+                    } else {
+                        (self.state.step - w.step).is_multiple_of(interval)
+                    };
+                    if due {
+                        self.track_granule();
+                    }
                 }
             }
             done += chunk;

@@ -533,6 +533,37 @@ fn rescale_steps(state: &mut crate::model::State, ratio: f64) {
     }
 }
 
+/// What a run will cost in steps: settling (at its shortest, as the run
+/// cannot know when its bed comes to rest) and rotating.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cost {
+    pub steps_per_rotation: f64,
+    pub settle_steps: f64,
+    pub rotation_steps: f64,
+    pub particle_steps: f64,
+    /// t_c / dt of the smallest pair.
+    pub steps_per_collision: f64,
+}
+
+impl Cost {
+    /// A run from `from_rotation` (0 for a fresh run, which also settles) to `until_rotation`.
+    pub fn of(params: &Params, from_rotation: Option<f64>, until_rotation: f64) -> Cost {
+        let spr = params.steps_per_rotation;
+        let settle_steps = match from_rotation {
+            None => params.settle_min_time / params.dt,
+            Some(_) => 0.0,
+        };
+        let rotation_steps = (until_rotation - from_rotation.unwrap_or(0.0)).max(0.0) * spr;
+        Cost {
+            steps_per_rotation: spr,
+            settle_steps,
+            rotation_steps,
+            particle_steps: (settle_steps + rotation_steps) * params.n_particles() as f64,
+            steps_per_collision: params.time_scales.collision_time_min / params.dt,
+        }
+    }
+}
+
 /// The set-up report: particles and drum.
 pub fn describe(p: &Params) -> String {
     let counts: Vec<String> = p
