@@ -193,7 +193,7 @@ fn bad_checkpoint_cadence_and_missing_checkpoint_are_refused() {
     assert_clean_error(
         &drum(&["resume", "/nonexistent/rot_0001.h5"]),
         1,
-        &["/nonexistent/rot_0001.h5", "not a readable HDF5 file"],
+        &["/nonexistent/rot_0001.h5", "no such checkpoint file"],
     );
 }
 

@@ -191,3 +191,75 @@ pub fn volume_and_gyration(state: &State) -> (f64, f64) {
         / m;
     (volume, rg2.sqrt())
 }
+
+#[cfg(test)]
+mod tie_tests {
+    use super::*;
+    use crate::model::state::{ContactTable, PairHistory, WetState};
+    use crate::model::{Particles, Vec3};
+
+    /// Six wet particles, ids 0-5, the previous granule {0, 1, 2, 3}, and
+    /// bridges as given.
+    fn state(bridges: &[[u32; 2]]) -> State {
+        let mut p = Particles::default();
+        for k in 0..6 {
+            p.push(Vec3::new(k as f64, 0.0, 0.0), 0, 0.4, 1.0, 0.1);
+        }
+        p.wet.iter_mut().for_each(|w| *w = true);
+        for id in 0..4 {
+            p.granule[id] = true;
+        }
+        let mut s = State::new(p, 0);
+        s.contacts = ContactTable {
+            pairs: bridges.to_vec(),
+            history: vec![
+                PairHistory {
+                    spring: Vec3::zeros(),
+                    bridge: true,
+                };
+                bridges.len()
+            ],
+        };
+        s.wetting = Some(WetState {
+            step: 0,
+            rng_counter: 0,
+            initial_size: 4,
+            n_plus: 0,
+            n_minus: 0,
+        });
+        s
+    }
+
+    fn members(s: &State) -> Vec<u32> {
+        (0..6u32)
+            .filter(|&i| s.particles.granule[i as usize])
+            .collect()
+    }
+
+    /// The granule continues as the component holding most previous members;
+    /// on a tie the larger component; on a tie of both the lowest id.
+    #[test]
+    fn ties_go_to_the_larger_component_then_the_lowest_id() {
+        // {0,1} and {2,3}: 2 previous members each, both of size 2 -> lowest id.
+        let mut s = state(&[[0, 1], [2, 3]]);
+        let events = update(&mut s, 0.0, 0.0, 0.0);
+        assert_eq!(members(&s), vec![0, 1]);
+        assert_eq!(
+            events
+                .iter()
+                .map(|e| (e.particle, e.kind))
+                .collect::<Vec<_>>(),
+            vec![(2, EventKind::Erosion), (3, EventKind::Erosion)]
+        );
+        // {0,1} and {2,3,4}: 2 previous members each, the larger wins.
+        let mut s = state(&[[0, 1], [2, 3], [3, 4]]);
+        update(&mut s, 0.0, 0.0, 0.0);
+        assert_eq!(members(&s), vec![2, 3, 4]);
+        let w = s.wetting.unwrap();
+        assert_eq!((w.n_plus, w.n_minus), (1, 2));
+        // {0,1,2} holds 3 previous members against {3,4,5}'s 1, although equal in size.
+        let mut s = state(&[[0, 1], [1, 2], [3, 4], [4, 5]]);
+        update(&mut s, 0.0, 0.0, 0.0);
+        assert_eq!(members(&s), vec![0, 1, 2]);
+    }
+}
