@@ -2,29 +2,10 @@
 //! the README's output table, `drum analyze` its fits and plots, `drum bench`
 //! its figures; `--seed` and `liquid.bridge_volume = "mean"` take effect.
 
+mod common;
+use common::Scratch;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(name: &str) -> Scratch {
-        let dir = std::env::temp_dir().join(format!("drum-cmd-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        Scratch(dir)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        if std::thread::panicking() {
-            eprintln!("scratch directory kept: {}", self.0.display());
-        } else {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
-}
 
 fn drum(args: &[&str]) -> Output {
     let out = Command::new(env!("CARGO_BIN_EXE_drum"))
@@ -63,9 +44,9 @@ fn final_hash(o: &Output) -> String {
 
 #[test]
 fn run_and_analyze_write_every_promised_file() {
-    let dir = Scratch::new("files");
-    let cfg = small(&dir.0, "small.toml", |_| {});
-    let out = dir.0.join("run");
+    let dir = Scratch::new("cmd", "files");
+    let cfg = small(&dir, "small.toml", |_| {});
+    let out = dir.join("run");
     let o = drum(&[
         "run",
         cfg.to_str().unwrap(),
@@ -108,7 +89,7 @@ fn run_and_analyze_write_every_promised_file() {
         "run",
         out.join("config.toml").to_str().unwrap(),
         "--out",
-        dir.0.join("again").to_str().unwrap(),
+        dir.join("again").to_str().unwrap(),
     ]);
     assert_eq!(final_hash(&again), hash);
     drum(&["analyze", out.to_str().unwrap()]);
@@ -124,12 +105,12 @@ fn run_and_analyze_write_every_promised_file() {
 
 #[test]
 fn seed_and_bridge_volume_take_effect() {
-    let dir = Scratch::new("seed");
-    let cfg = small(&dir.0, "small.toml", |c| c.run.rotations = 0.7);
+    let dir = Scratch::new("cmd", "seed");
+    let cfg = small(&dir, "small.toml", |c| c.run.rotations = 0.7);
     let c = cfg.to_str().unwrap();
     let run = |name: &str, extra: &[&str]| {
         let mut args = vec!["run", c, "--out"];
-        let out = dir.0.join(name);
+        let out = dir.join(name);
         let o = out.to_str().unwrap().to_string();
         args.push(&o);
         args.extend_from_slice(extra);
@@ -143,11 +124,11 @@ fn seed_and_bridge_volume_take_effect() {
         recorded.contains("seed = 7"),
         "config.toml does not record the seed"
     );
-    let mean = small(&dir.0, "mean.toml", |c| {
+    let mean = small(&dir, "mean.toml", |c| {
         c.run.rotations = 0.7;
         c.liquid.as_mut().unwrap().bridge_volume = drum::config::schema::BridgeVolume::Mean;
     });
-    let out = dir.0.join("mean");
+    let out = dir.join("mean");
     let o = drum(&[
         "run",
         mean.to_str().unwrap(),
@@ -174,8 +155,8 @@ fn seed_and_bridge_volume_take_effect() {
 
 #[test]
 fn bench_reports_speed_and_phases() {
-    let dir = Scratch::new("bench");
-    let cfg = small(&dir.0, "small.toml", |c| c.wetting = None);
+    let dir = Scratch::new("cmd", "bench");
+    let cfg = small(&dir, "small.toml", |c| c.wetting = None);
     let o = drum(&[
         "bench",
         "--config",

@@ -5,30 +5,10 @@
 use drum::config::{self, Config};
 use drum::io::{checkpoint, run_writer::RunDirWriter};
 use drum::simulation::{CheckpointEvery, Observer, Plan, Recorder, Run};
+mod common;
+use common::Scratch;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-
-/// A scratch directory removed when the test passes, kept (and printed) when it fails.
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(name: &str) -> Scratch {
-        let dir = std::env::temp_dir().join(format!("drum-faults-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        Scratch(dir)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        if std::thread::panicking() {
-            eprintln!("scratch directory kept: {}", self.0.display());
-        } else {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
-}
 
 fn drum_bin() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_drum"));
@@ -84,7 +64,7 @@ fn on_threads<T: Send>(n: usize, f: impl FnOnce() -> T + Send) -> T {
 /// with the same tables.
 #[test]
 fn resuming_every_checkpoint_of_a_step_cadence_run_is_bitwise() {
-    let dir = Scratch::new("every");
+    let dir = Scratch::new("faults", "every");
     let plan = Plan {
         checkpoint_every: Some(CheckpointEvery::Steps(10_000)),
         ..Plan::pour(small())
@@ -108,7 +88,7 @@ fn resuming_every_checkpoint_of_a_step_cadence_run_is_bitwise() {
         rec.checkpoints.len()
     );
     for (k, ck) in rec.checkpoints.iter().enumerate() {
-        let path = dir.0.join(format!("c{k}.h5"));
+        let path = dir.join(format!("c{k}.h5"));
         checkpoint::write(&path, ck).unwrap();
         let back = checkpoint::read(&path).unwrap();
         let out = on_threads(1 + k % 3, || {
@@ -173,7 +153,7 @@ impl Observer for FailAtSecondCheckpoint {
 /// and resumes to the uninterrupted run's hash.
 #[test]
 fn the_last_good_checkpoint_survives_a_failure_and_resumes() {
-    let dir = Scratch::new("fail");
+    let dir = Scratch::new("faults", "fail");
     let plan = || Plan {
         checkpoint_every: Some(CheckpointEvery::Steps(20_000)),
         ..Plan::pour(small())
@@ -181,7 +161,7 @@ fn the_last_good_checkpoint_survives_a_failure_and_resumes() {
     let truth = on_threads(2, || {
         Run::prepare(plan()).unwrap().execute(&mut []).unwrap()
     });
-    let out = dir.0.join("run");
+    let out = dir.join("run");
     let (err, last) = on_threads(2, || {
         let run = Run::prepare(plan()).unwrap();
         let mut writer = RunDirWriter::create(&out, false, &run.config, &run.params).unwrap();
@@ -245,10 +225,10 @@ fn newest_checkpoint(dir: &Path) -> Option<PathBuf> {
 /// final hash and summary (`benches/faults/kill9.sh` runs 50).
 #[test]
 fn kill_9_at_random_moments_loses_nothing() {
-    let dir = Scratch::new("kill9");
-    let cfg = write_config(&dir.0, &small());
+    let dir = Scratch::new("faults", "kill9");
+    let cfg = write_config(&dir, &small());
     let cfg = cfg.to_str().unwrap();
-    let reference = dir.0.join("reference");
+    let reference = dir.join("reference");
     let out = drum(&[
         "run",
         cfg,
@@ -266,7 +246,7 @@ fn kill_9_at_random_moments_loses_nothing() {
         x ^= x >> 7;
         x ^= x << 17;
         let wait = 0.3 + (x % 2700) as f64 / 1000.0;
-        let run = dir.0.join(format!("killed-{k}"));
+        let run = dir.join(format!("killed-{k}"));
         let mut child = drum_bin()
             .args(["run", cfg, "--out", run.to_str().unwrap(), "--threads", "2"])
             .args(["--checkpoint-every", "5000steps"])
@@ -308,12 +288,12 @@ fn kill_9_at_random_moments_loses_nothing() {
 /// the checkpoint cadence.
 #[test]
 fn sigterm_writes_a_checkpoint_and_the_resume_keeps_checkpointing() {
-    let dir = Scratch::new("term");
-    let cfg = write_config(&dir.0, &small());
+    let dir = Scratch::new("faults", "term");
+    let cfg = write_config(&dir, &small());
     let cfg = cfg.to_str().unwrap();
-    let reference = dir.0.join("reference");
+    let reference = dir.join("reference");
     let truth = final_hash(&drum(&["run", cfg, "--out", reference.to_str().unwrap()]));
-    let run = dir.0.join("run");
+    let run = dir.join("run");
     let child = drum_bin()
         .args([
             "run",
@@ -368,9 +348,9 @@ fn sigterm_writes_a_checkpoint_and_the_resume_keeps_checkpointing() {
 /// file, and its previous checkpoint survives and resumes.
 #[test]
 fn a_full_disk_fails_cleanly_and_keeps_the_last_checkpoint() {
-    let dir = Scratch::new("disk");
-    let cfg = write_config(&dir.0, &small());
-    let run = dir.0.join("run");
+    let dir = Scratch::new("faults", "disk");
+    let cfg = write_config(&dir, &small());
+    let run = dir.join("run");
     let script = format!(
         "trap '' XFSZ; ulimit -f 200; exec {} run {} --out {} --checkpoint-every 10000steps --threads 2",
         env!("CARGO_BIN_EXE_drum"),
@@ -400,12 +380,12 @@ fn a_full_disk_fails_cleanly_and_keeps_the_last_checkpoint() {
 /// else is refused, naming it, and left as it was.
 #[test]
 fn force_never_deletes_a_file_drum_did_not_write() {
-    let dir = Scratch::new("force");
+    let dir = Scratch::new("faults", "force");
     let mut c = small();
     c.run.rotations = 0.05;
-    let cfg = write_config(&dir.0, &c);
+    let cfg = write_config(&dir, &c);
     let cfg = cfg.to_str().unwrap();
-    let out = dir.0.join("out");
+    let out = dir.join("out");
     let o = out.to_str().unwrap();
     assert!(drum(&["run", cfg, "--out", o]).status.success());
     // drum's own files are replaced.
@@ -433,9 +413,9 @@ fn force_never_deletes_a_file_drum_did_not_write() {
 /// A resume never writes into the run it comes from, with or without --force.
 #[test]
 fn resume_into_its_own_run_is_refused() {
-    let dir = Scratch::new("own");
-    let cfg = write_config(&dir.0, &small());
-    let run = dir.0.join("run");
+    let dir = Scratch::new("faults", "own");
+    let cfg = write_config(&dir, &small());
+    let run = dir.join("run");
     let r = run.to_str().unwrap();
     let out = drum(&[
         "run",

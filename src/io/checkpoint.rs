@@ -249,7 +249,7 @@ fn table<T: serde::de::DeserializeOwned>(
     let text = String::from_utf8(bytes).map_err(|_| format!("dataset `{name}` is not UTF-8"))?;
     let text = if version == 1 {
         let header = if name.ends_with("summary_csv") {
-            summary::SUMMARY_COLUMNS_V2.join(",")
+            summary::summary_columns_v2().join(",")
         } else {
             summary::EVENT_COLUMNS.join(",")
         };

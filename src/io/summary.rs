@@ -70,27 +70,22 @@ pub const SUMMARY_COLUMNS: [&str; 20] = [
     "schema_version",
 ];
 
-/// The columns of summary schema version 2 (checkpoint schema 1), which
-/// lacked the guard and bridge columns.
-pub const SUMMARY_COLUMNS_V2: [&str; 17] = [
-    "rotation",
-    "rotation_since_wetting",
-    "step",
-    "time_s",
-    "kinetic_energy_J",
-    "mean_speed_m_per_s",
-    "coordination",
-    "surface_angle_deg",
-    "fill_level",
-    "granule_size",
-    "accretions",
-    "erosions",
-    "free_wet",
-    "granule_volume_m3",
-    "granule_gyration_radius_m",
-    "state_blake3",
-    "schema_version",
+/// Columns added in summary schema version 3.
+pub const SUMMARY_COLUMNS_NEW_IN_V3: [&str; 3] = [
+    "bridges_per_particle",
+    "guard_scaled_fraction",
+    "guard_min_scale",
 ];
+
+/// The columns of summary schema version 2 (checkpoint schema 1): version
+/// 3's without the guard and bridge columns.
+pub fn summary_columns_v2() -> Vec<&'static str> {
+    SUMMARY_COLUMNS
+        .iter()
+        .copied()
+        .filter(|c| !SUMMARY_COLUMNS_NEW_IN_V3.contains(c))
+        .collect()
+}
 
 /// Column names of `events.csv`, in order.
 pub const EVENT_COLUMNS: [&str; 8] = [

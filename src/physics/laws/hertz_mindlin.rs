@@ -28,7 +28,7 @@
 //!     with `limitForce on` (default `off`, l. 70 and l. 91)
 //! * `src/pair_gran_base.h` l. 384 `meff = mi*mj/(mi+mj)`;
 //!   `src/fix_wall_gran_base.h` l. 195 `meff = mass` (the particle's) for a wall.
-//! * `src/tangential_model_history.h` l. 147-217: see [`tangential_force_history`].
+//! * `src/tangential_model_history.h` l. 147-217: the shear is projected onto the tangent plane without rescaling and Coulomb caps the elastic part; drum's own tangential spring (`spring_dashpot::tangential_force`) is used instead (see `physics::contact::Tangential::Mindlin`).
 //!
 //! Normal force (SI units; delta [m], delta' = closing speed [m/s]):
 //!
@@ -52,7 +52,6 @@
 //! With a wall of the same material, LIGGGHTS takes the same E* and G*
 //! (the wall is an atom type with its own Y and nu), R* = r and m* = m.
 
-use crate::model::Vec3;
 
 /// sqrt(5/6), as written out in `normal_model_hertz.h` l. 236.
 pub const SQRT_FIVE_SIXTHS: f64 = 0.912_870_929_175_276_9;
@@ -192,47 +191,6 @@ impl HertzMindlin {
         HERTZ_COLLISION_TIME_FACTOR
             * (self.m_star * self.m_star / (self.r_star * self.e_star * self.e_star * v0)).powf(0.2)
     }
-}
-
-/// Tangential force on sphere i [N] as LIGGGHTS' `tangential history`
-/// (`tangential_model_history.h` l. 147-217), for the engineer to choose
-/// against [`super::spring_dashpot::tangential_force`], which differs in
-/// three ways:
-///
-/// 1. The shear history `shear` [m] is first incremented by `v_t dt`
-///    (`v_t` [m/s], i's contact point relative to j's, in the tangent plane)
-///    and then projected onto the plane normal to `n`, shear -= (shear . n) n,
-///    *without* rescaling it to its old length (l. 149-158).
-/// 2. The elastic force is -k_t shear with the current k_t(delta) applied to
-///    the whole accumulated shear (not k_t times the increment).
-/// 3. Coulomb compares the elastic part alone, k_t |shear|, with
-///    `limit` = mu |F_n| (F_n after the clip). Sliding: the force is that
-///    elastic force scaled to `limit`, no dashpot, and shear = -F_t / k_t
-///    (l. 178-208). Sticking: F_t = -k_t shear - `c_t` v_t (l. 212-217).
-#[inline]
-pub fn tangential_force_history(
-    shear: &mut Vec3,
-    n: &Vec3,
-    v_t: &Vec3,
-    dt: f64,
-    k_t: f64,
-    c_t: f64,
-    limit: f64,
-) -> Vec3 {
-    let mut s = *shear + v_t * dt;
-    s -= n * s.dot(n);
-    let elastic = -(s * k_t);
-    let magnitude = k_t * s.norm();
-    let f = if magnitude > limit {
-        // magnitude > limit >= 0 implies k_t > 0 and |s| > 0
-        let f = elastic * (limit / magnitude);
-        s = -f / k_t;
-        f
-    } else {
-        elastic - v_t * c_t
-    };
-    *shear = s;
-    f
 }
 
 #[cfg(test)]
@@ -380,28 +338,5 @@ mod tests {
         // Nor does the restitution depend on the speed.
         let (e_fast, _) = collide(&l, 10.0 * V0, l.collision_time(10.0 * V0) / 200_000.0, true);
         assert!(close(e_fast, e_clipped, 5e-6), "{e_fast}");
-    }
-
-    #[test]
-    fn history_projects_without_rescaling_then_caps_the_elastic_part() {
-        let n = Vec3::new(0.0, 0.0, 1.0);
-        // Projection only: (1, 0, 1) -> (1, 0, 0), the length shrinks.
-        let mut s = Vec3::new(1e-6, 0.0, 1e-6);
-        let f = tangential_force_history(&mut s, &n, &Vec3::zeros(), 1e-7, 100.0, 0.0, 1.0);
-        assert_eq!(s, Vec3::new(1e-6, 0.0, 0.0));
-        assert!((f.x + 100.0 * 1e-6).abs() < 1e-18 && f.z == 0.0);
-        // Sticking: the dashpot is added.
-        let v = Vec3::new(1e-3, 0.0, 0.0);
-        let mut s = Vec3::zeros();
-        let f = tangential_force_history(&mut s, &n, &v, 1e-3, 80.0, 0.01, 1.0);
-        assert!((f.x + 80.0 * 1e-6 + 0.01 * 1e-3).abs() < 1e-18);
-        // Sliding: |F_t| = limit, no dashpot, shear = -F_t / k_t.
-        let f = tangential_force_history(&mut s, &n, &v, 1.0, 80.0, 0.01, 1e-3);
-        assert!((f.norm() - 1e-3).abs() < 1e-15 && f.x < 0.0);
-        assert!((s + f / 80.0).norm() < 1e-18);
-        // Out of contact (k_t = 0, limit = 0): no force.
-        let mut s = Vec3::zeros();
-        let f = tangential_force_history(&mut s, &n, &v, 1e-3, 0.0, 0.0, 0.0);
-        assert_eq!(f, Vec3::zeros());
     }
 }
