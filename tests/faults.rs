@@ -439,3 +439,89 @@ fn resume_into_its_own_run_is_refused() {
     assert!(ckpt.exists());
     assert_eq!(std::fs::read(run.join("summary.csv")).unwrap(), before);
 }
+
+/// A wall-clock deadline stops the run with a checkpoint that resumes to the
+/// uninterrupted run's hash.
+#[test]
+fn a_deadline_stops_with_a_checkpoint_that_resumes_bitwise() {
+    let truth = on_threads(2, || {
+        Run::prepare(Plan::pour(small()))
+            .unwrap()
+            .execute(&mut [])
+            .unwrap()
+    });
+    let plan = Plan {
+        deadline: Some(std::time::Instant::now()),
+        ..Plan::pour(small())
+    };
+    let mut rec = Recorder::default();
+    let out = on_threads(2, || {
+        Run::prepare(plan)
+            .unwrap()
+            .execute(&mut [&mut rec])
+            .unwrap()
+    });
+    assert_eq!(out.stopped, drum::simulation::StopReason::Deadline);
+    let ck = rec.checkpoints.pop().expect("a checkpoint at the deadline");
+    assert_eq!(ck.step, out.step);
+    let resumed = on_threads(1, || {
+        Run::prepare(Plan::resume(ck))
+            .unwrap()
+            .execute(&mut [])
+            .unwrap()
+    });
+    assert_eq!(resumed.final_hash, truth.final_hash);
+}
+
+/// `resume --dt`: the checkpoint's own dt is no change (bitwise), another dt
+/// is recorded in the log and config.toml and keeps time continuous.
+#[test]
+fn resume_at_another_time_step_is_recorded_and_the_same_one_is_no_change() {
+    let dir = Scratch::new("faults", "dt");
+    let cfg = write_config(&dir, &small());
+    let run = dir.join("run");
+    let o = drum(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+        "--checkpoint-every",
+        "20000steps",
+    ]);
+    let truth = final_hash(&o);
+    let ckpt = newest_checkpoint(&run).unwrap();
+    let c = ckpt.to_str().unwrap();
+    let dt = drum::config::resolve(&small()).unwrap().dt;
+    let same = dir.join("same");
+    let r = drum(&[
+        "resume",
+        c,
+        "--dt",
+        &format!("{dt:?}"),
+        "--out",
+        same.to_str().unwrap(),
+    ]);
+    assert_eq!(final_hash(&r), truth, "{}", stderr(&r));
+    let half = dir.join("half");
+    let r = drum(&[
+        "resume",
+        c,
+        "--dt",
+        &format!("{:?}", dt / 2.0),
+        "--out",
+        half.to_str().unwrap(),
+    ]);
+    assert!(r.status.success(), "{}", stderr(&r));
+    let log = std::fs::read_to_string(half.join("log.txt")).unwrap();
+    assert!(log.contains("time step changed on resume"), "{log}");
+    let recorded = drum::config::load_file(&half.join("config.toml")).unwrap();
+    assert_eq!(recorded.time.dt, Some(dt / 2.0));
+    let rows: Vec<drum::scenario::run::RotationRow> =
+        drum::io::summary::read_csv(&half.join("summary.csv")).unwrap();
+    let last = rows.last().unwrap();
+    assert!(
+        (last.rotation - 1.2).abs() < 1e-4,
+        "rotation {}",
+        last.rotation
+    );
+}

@@ -52,7 +52,6 @@
 //! With a wall of the same material, LIGGGHTS takes the same E* and G*
 //! (the wall is an atom type with its own Y and nu), R* = r and m* = m.
 
-
 /// sqrt(5/6), as written out in `normal_model_hertz.h` l. 236.
 pub const SQRT_FIVE_SIXTHS: f64 = 0.912_870_929_175_276_9;
 
