@@ -261,3 +261,38 @@ fn set_cost_estimate_and_messages() {
     ]);
     assert_clean_error(&o, 2, &["`wetting.free_wet`", "value 2000 ", "[0, 900]"]);
 }
+
+/// `drum config` prints shortest round-trip numbers (no 30-digit decimals),
+/// labels each pair and wall table with its classes, still parses as TOML,
+/// and a reader that closes the pipe early (`drum config | head`) gets no panic.
+#[test]
+fn config_is_readable_and_survives_a_closed_pipe() {
+    let o = drum(&["config", "--preset", "paper"]);
+    assert!(o.status.success());
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(text.contains("m_eff = 9.162978572970227e-13\n"), "{text}");
+    assert!(text.contains("gamma_n = 5e-5\n"), "{text}");
+    assert!(text.contains("# pair class 0 (10 um) - class 2 (50 um)\n[[derived.pairs]]"));
+    assert!(text.contains("# wall - class 1 (30 um)\n[[derived.walls]]"));
+    assert!(
+        !text.lines().any(|l| l.contains("0.0000000")),
+        "a positional float of many zeros is left"
+    );
+    let parsed: toml::Value = toml::from_str(&text).expect("drum config prints valid TOML");
+    let drum_table = &parsed["derived"]["drum"];
+    assert_eq!(drum_table["sides"].as_integer(), Some(48));
+
+    // The read end is closed before drum writes, so its first write fails.
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_drum"))
+        .args(["config", "--preset", "paper"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_ne!(out.status.code(), Some(101), "exit status of a Rust panic");
+}

@@ -48,9 +48,10 @@ pub enum Command {
 /// Where a configuration comes from: a file, a preset, or the `paper` preset.
 #[derive(clap::Args, Clone, Debug)]
 pub struct ConfigSource {
-    /// TOML configuration file.
+    /// TOML configuration file (with neither this nor --preset: the `paper` preset).
     pub config: Option<PathBuf>,
-    /// Built-in preset (paper, paper-protocol, quick, bench-liggghts).
+    /// Built-in preset, compiled in from runs/<NAME>.toml (paper, paper-protocol,
+    /// quick, bench-liggghts); `drum config --preset NAME > my.toml` starts your own.
     #[arg(long)]
     pub preset: Option<String>,
     /// Override one key, `section.key=value` (a TOML value; bare words are
@@ -241,6 +242,12 @@ fn parse_error(e: clap::Error) -> ExitCode {
 }
 
 pub fn main() -> ExitCode {
+    // `drum config | head` closes the pipe early: end quietly, as Unix tools
+    // do, instead of Rust's default of a "failed printing to stdout" panic.
+    // SAFETY: resetting one signal's disposition before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => return parse_error(e),

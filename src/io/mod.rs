@@ -6,6 +6,7 @@ pub mod events_mcap;
 pub mod run_dir;
 pub mod run_writer;
 pub mod summary;
+pub mod toml_text;
 pub mod trajectory;
 
 use std::path::Path;

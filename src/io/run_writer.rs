@@ -27,8 +27,26 @@ pub fn render_resolved(config: &Config, params: &Params) -> Result<String, Strin
         stability: crate::physics::stability::report(params),
     })
     .map_err(|e| format!("cannot render derived values: {e}"))?;
+    let um = |d: f64| format!("{} um", (d * 1e9).round() / 1e3);
+    let class = |a: usize| format!("class {a} ({})", um(params.classes[a].diameter));
+    let nc = params.classes.len();
+    let labels = [
+        ("[[derived.classes]]", (0..nc).map(class).collect()),
+        (
+            "[[derived.pairs]]",
+            (0..nc * nc)
+                .map(|k| format!("pair {} - {}", class(k / nc), class(k % nc)))
+                .collect(),
+        ),
+        (
+            "[[derived.walls]]",
+            (0..nc).map(|a| format!("wall - {}", class(a))).collect(),
+        ),
+    ];
     Ok(format!(
-        "{input}\n# ---- derived values (SI), recomputed from the keys above; not read back ----\n{derived}"
+        "{}\n# ---- derived values (SI), recomputed from the keys above; not read back ----\n# lengths are the *_um keys times 1e-6 in f64, so 10 um prints 9.999999999999999e-6 m (one unit in the last place below 1e-5, kept: dividing by 1e6 would change every result bitwise)\n{}",
+        super::toml_text::readable(&input, &[]),
+        super::toml_text::readable(&derived, &labels)
     ))
 }
 
