@@ -14,4 +14,5 @@ pub mod physics;
 pub mod reduce;
 pub mod scenario;
 pub mod simulation;
+pub mod sweep;
 pub mod validation;

@@ -7,6 +7,7 @@ pub mod inspect;
 pub mod pair;
 pub mod resume;
 pub mod run;
+pub mod sweep;
 pub mod validate;
 
 use crate::config::{self, Config, ConfigError};
@@ -43,6 +44,8 @@ pub enum Command {
     Validate(validate::ValidateArgs),
     /// Drive or release two spheres and write force and gap time series.
     Pair(pair::PairArgs),
+    /// Parameter studies: plan, run (local pool), submit (Slurm), status, collect.
+    Sweep(sweep::SweepArgs),
 }
 
 /// Where a configuration comes from: a file, a preset, or the `paper` preset.
@@ -261,6 +264,7 @@ pub fn main() -> ExitCode {
         Command::Inspect(args) => inspect::run(args),
         Command::Validate(args) => validate::run(args),
         Command::Pair(args) => pair::run(args),
+        Command::Sweep(args) => sweep::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
