@@ -15,3 +15,9 @@ if [ ! -x .venv/bin/python ]; then
 fi
 .venv/bin/pip install -q --disable-pip-version-check -r tests/python/requirements.txt
 .venv/bin/python -m pytest -q tests/python
+
+# Slurm: a loopback cluster (installs slurm-wlm and munge with apt if missing),
+# its own smoke test, then `drum sweep submit --slurm` end to end with a
+# preempted, requeued and resumed task.
+bash tests/slurm/smoke.sh
+bash tests/slurm/sweep.sh
