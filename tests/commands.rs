@@ -101,6 +101,50 @@ fn run_and_analyze_write_every_promised_file() {
     for key in ["growth_eq16", "erosion_eq17", "accretion_eq18", "model"] {
         assert!(fit.get(key).is_some(), "fit.json lacks {key}");
     }
+
+    // drum render: the last frame by default, the nearest frame to a rotation,
+    // every frame and a GIF with --all; a PNG with the drum, a missing
+    // trajectory named.
+    let o = drum(&["render", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let frames = std::fs::read_dir(out.join("render")).unwrap().count();
+    assert_eq!(
+        frames, 1,
+        "render without options draws the last frame only"
+    );
+    let o = drum(&["render", out.to_str().unwrap(), "--rotation", "1.0"]);
+    let printed = String::from_utf8_lossy(&o.stdout).to_string();
+    // Frames fall every 1/frames_per_rotation rotation from spin-up: rotation 1.0
+    // is frame frames_per_rotation - 1.
+    let per_rotation = drum::config::preset("quick")
+        .unwrap()
+        .run
+        .frames_per_rotation;
+    assert!(
+        printed.contains(&format!("frame_{:04}.png", per_rotation - 1)),
+        "{printed}"
+    );
+    let o = drum(&[
+        "render",
+        out.to_str().unwrap(),
+        "--all",
+        "--out",
+        dir.join("pics").to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let gif = std::fs::read(dir.join("pics").join("animation.gif")).unwrap();
+    assert!(gif.starts_with(b"GIF89a"), "not a GIF");
+    let png = std::fs::read(dir.join("pics").join("frame_0000.png")).unwrap();
+    assert!(
+        png.starts_with(b"\x89PNG") && png.len() > 5000,
+        "an empty picture"
+    );
+    let o = Command::new(env!("CARGO_BIN_EXE_drum"))
+        .args(["render", dir.join("nowhere").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no trajectory file"));
 }
 
 #[test]

@@ -3,6 +3,7 @@
 
 pub mod fit;
 pub mod plot;
+pub mod render;
 
 use crate::granule::{EventKind, GranuleEvent};
 use crate::scenario::run::RotationRow;

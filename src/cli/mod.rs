@@ -5,6 +5,7 @@ pub mod bench;
 pub mod config_cmd;
 pub mod inspect;
 pub mod pair;
+pub mod render;
 pub mod resume;
 pub mod run;
 pub mod sweep;
@@ -46,6 +47,8 @@ pub enum Command {
     Pair(pair::PairArgs),
     /// Parameter studies: plan, run (local pool), submit (Slurm), status, collect.
     Sweep(sweep::SweepArgs),
+    /// Draw a run's cross-section (particles to scale, dry / free wet / granule) as PNG and GIF.
+    Render(render::RenderArgs),
 }
 
 /// Where a configuration comes from: a file, a preset, or the `paper` preset.
@@ -265,6 +268,7 @@ pub fn main() -> ExitCode {
         Command::Validate(args) => validate::run(args),
         Command::Pair(args) => pair::run(args),
         Command::Sweep(args) => sweep::run(args),
+        Command::Render(args) => render::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -4,7 +4,7 @@
 //! `.xdmf`, `checkpoints/*.h5`. Every table is rewritten whole and atomically
 //! at each row, so a run stopped at any moment leaves consistent files.
 
-use super::trajectory::TrajectoryWriter;
+use super::trajectory::{DrumFrames, TrajectoryWriter};
 use super::{checkpoint, events_mcap, run_dir, summary, write_atomic};
 use crate::config::{Config, Params};
 use crate::model::State;
@@ -58,6 +58,8 @@ pub struct RunDirWriter {
     /// Whether the run has a liquid, so events files are written.
     wet: bool,
     trajectory: Option<TrajectoryWriter>,
+    /// The drum the trajectory shows turning with the particles.
+    drum: DrumFrames,
     /// Prints each log line to the console too (the command line's echo).
     echo: Option<Echo>,
     /// The newest checkpoint written.
@@ -84,10 +86,16 @@ impl RunDirWriter {
         let resolved = render_resolved(config, params)?;
         write_atomic(&dir.join("resolved.toml"), resolved.as_bytes())
             .map_err(|e| format!("cannot write resolved.toml: {e}"))?;
+        let d = &params.drum;
         Ok(RunDirWriter {
             dir,
             wet: config.wetting.is_some(),
             trajectory: None,
+            drum: DrumFrames {
+                mesh: crate::geometry::drum_mesh::DrumMesh::new(d.radius, d.length, d.sides),
+                omega: d.omega,
+                dt: params.dt,
+            },
             echo: None,
             last_checkpoint: None,
         })
@@ -136,8 +144,13 @@ impl Observer for RunDirWriter {
     fn rotating(&mut self, state: &State, frames_per_rotation: u64) -> Result<(), RunError> {
         if frames_per_rotation > 0 {
             self.trajectory = Some(
-                TrajectoryWriter::create(&self.dir, state, frames_per_rotation as usize)
-                    .map_err(RunError)?,
+                TrajectoryWriter::create(
+                    &self.dir,
+                    state,
+                    frames_per_rotation as usize,
+                    &self.drum,
+                )
+                .map_err(RunError)?,
             );
         }
         Ok(())

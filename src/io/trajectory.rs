@@ -6,14 +6,36 @@
 //! `trajectory.h5.partial`; it is renamed to `trajectory.h5` at the end (a run
 //! that fails leaves the `.partial` file, complete up to its last frame).
 
-use crate::model::State;
+use crate::geometry::drum_mesh::DrumMesh;
+use crate::model::{State, Vec3};
 use hdf5_metno as hdf5;
 use hdf5_metno::types::VarLenUnicode;
 use ndarray::{s, Array2, Array3};
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
-pub const TRAJECTORY_SCHEMA_VERSION: u32 = 1;
+/// Version 2 adds the drum's facet mesh, turning with the frames (`/drum`).
+pub const TRAJECTORY_SCHEMA_VERSION: u32 = 2;
+
+/// The drum as the trajectory shows it: its facets (drum frame) and how to
+/// turn them to a frame's state (the angle is `State::drum_angle`, the one
+/// the contacts use).
+#[derive(Debug, Clone)]
+pub struct DrumFrames {
+    pub mesh: DrumMesh,
+    /// [rad/s]
+    pub omega: f64,
+    /// [s]
+    pub dt: f64,
+}
+
+struct DrumTrack {
+    frames: DrumFrames,
+    /// Three vertices per facet, drum frame [m].
+    vertices: Vec<Vec3>,
+    position: hdf5::Dataset,
+    angle: hdf5::Dataset,
+}
 
 pub struct TrajectoryWriter {
     file: hdf5::File,
@@ -23,6 +45,7 @@ pub struct TrajectoryWriter {
     frames: usize,
     series: Vec<(hdf5::Dataset, hdf5::Dataset, hdf5::Dataset)>,
     times: Vec<f64>,
+    drum: DrumTrack,
 }
 
 fn e(context: &str) -> impl Fn(hdf5::Error) -> String + '_ {
@@ -55,7 +78,12 @@ const ELEMENTS: [(&str, usize, &str); 4] = [
 ];
 
 impl TrajectoryWriter {
-    pub fn create(dir: &Path, state: &State, frames_per_rotation: usize) -> Result<Self, String> {
+    pub fn create(
+        dir: &Path,
+        state: &State,
+        frames_per_rotation: usize,
+        drum: &DrumFrames,
+    ) -> Result<Self, String> {
         let path = dir.join("trajectory.h5");
         let partial = dir.join("trajectory.h5.partial");
         let file = hdf5::File::with_options()
@@ -151,6 +179,42 @@ impl TrajectoryWriter {
             str_attr(&time, "si_unit", "s")?;
             series.push((value, step, time));
         }
+        // The drum: triangles over three vertices per facet, and per frame
+        // the vertices turned to the frame's drum angle (lab frame).
+        let vertices: Vec<Vec3> = drum
+            .mesh
+            .facets
+            .iter()
+            .flat_map(|f| [f.a, f.b, f.c])
+            .collect();
+        let nv = vertices.len();
+        let g = group(&file, "drum")?;
+        let connectivity: Vec<i32> = (0..nv as i32).collect();
+        let conn = Array2::from_shape_vec((nv / 3, 3), connectivity).map_err(|x| x.to_string())?;
+        g.new_dataset_builder()
+            .obj_track_times(false)
+            .with_data(&conn)
+            .create("connectivity")
+            .map_err(e("drum connectivity"))?;
+        let dg = group(&g, "position")?;
+        let position = dg
+            .new_dataset::<f64>()
+            .obj_track_times(false)
+            .shape((0.., nv, 3))
+            .chunk((chunk, nv, 3))
+            .deflate(4)
+            .create("value")
+            .map_err(e("drum position"))?;
+        str_attr(&position, "si_unit", "m")?;
+        let ag = group(&g, "angle")?;
+        let angle = ag
+            .new_dataset::<f64>()
+            .obj_track_times(false)
+            .shape(0..)
+            .chunk(chunk)
+            .create("value")
+            .map_err(e("drum angle"))?;
+        str_attr(&angle, "si_unit", "rad")?;
         Ok(TrajectoryWriter {
             file,
             partial,
@@ -159,6 +223,12 @@ impl TrajectoryWriter {
             frames: 0,
             series,
             times: Vec::new(),
+            drum: DrumTrack {
+                frames: drum.clone(),
+                vertices,
+                position,
+                angle,
+            },
         })
     }
 
@@ -195,6 +265,17 @@ impl TrajectoryWriter {
             t.resize(f + 1).map_err(e(name))?;
             t.write_slice(&[time], s![f..f + 1]).map_err(e(name))?;
         }
+        let d = &self.drum;
+        let a = state.drum_angle(d.frames.omega, d.frames.dt);
+        let turn = nalgebra::Rotation3::from_axis_angle(&Vec3::z_axis(), a);
+        let nv = d.vertices.len();
+        let frame = Array3::from_shape_fn((1, nv, 3), |(_, i, c)| (turn * d.vertices[i])[c]);
+        d.position.resize((f + 1, nv, 3)).map_err(e("drum"))?;
+        d.position
+            .write_slice(&frame, s![f..f + 1, .., ..])
+            .map_err(e("drum"))?;
+        d.angle.resize(f + 1).map_err(e("drum"))?;
+        d.angle.write_slice(&[a], s![f..f + 1]).map_err(e("drum"))?;
         self.frames += 1;
         self.times.push(time);
         Ok(())
@@ -214,19 +295,23 @@ impl TrajectoryWriter {
             frames,
             series,
             times,
+            drum,
         } = self;
+        let facets = drum.vertices.len() / 3;
         drop(series);
+        drop(drum);
         file.close().map_err(e("close"))?;
         std::fs::rename(&partial, &path)
             .map_err(|x| format!("cannot rename {}: {x}", partial.display()))?;
-        let xdmf = xdmf(n, frames, &times);
+        let xdmf = xdmf(n, facets, frames, &times);
         crate::io::write_atomic(&path.with_extension("xdmf"), xdmf.as_bytes())
             .map_err(|x| format!("cannot write trajectory.xdmf: {x}"))
     }
 }
 
-/// XDMF 3 temporal collection of point clouds reading `trajectory.h5`.
-fn xdmf(n: usize, frames: usize, times: &[f64]) -> String {
+/// XDMF 3 temporal collection reading `trajectory.h5`: per frame a spatial
+/// collection of the particles (a point cloud) and the drum (its triangles).
+fn xdmf(n: usize, facets: usize, frames: usize, times: &[f64]) -> String {
     let mut s = String::from("<?xml version=\"1.0\" ?>\n<Xdmf Version=\"3.0\">\n<Domain>\n<Grid Name=\"particles\" GridType=\"Collection\" CollectionType=\"Temporal\">\n");
     for (f, t) in times.iter().enumerate().take(frames) {
         let slab = |path: &str, comps: usize, number: &str, precision: usize| {
@@ -250,8 +335,16 @@ fn xdmf(n: usize, frames: usize, times: &[f64]) -> String {
                 "<DataItem ItemType=\"HyperSlab\" Dimensions=\"{dims}\">\n<DataItem Dimensions=\"3 {rank}\" Format=\"XML\">{start} {stride} {count}</DataItem>\n<DataItem Dimensions=\"{full}\" NumberType=\"{number}\" Precision=\"{precision}\" Format=\"HDF\">trajectory.h5:{path}</DataItem>\n</DataItem>\n"
             )
         };
+        let nv = 3 * facets;
         s.push_str(&format!(
-            "<Grid Name=\"frame{f}\" GridType=\"Uniform\">\n<Time Value=\"{t:.9e}\"/>\n<Topology TopologyType=\"Polyvertex\" NumberOfElements=\"{n}\"/>\n<Geometry GeometryType=\"XYZ\">\n{}</Geometry>\n<Attribute Name=\"velocity\" AttributeType=\"Vector\" Center=\"Node\">\n{}</Attribute>\n<Attribute Name=\"wet\" AttributeType=\"Scalar\" Center=\"Node\">\n{}</Attribute>\n<Attribute Name=\"granule\" AttributeType=\"Scalar\" Center=\"Node\">\n{}</Attribute>\n<Attribute Name=\"radius\" AttributeType=\"Scalar\" Center=\"Node\">\n<DataItem Dimensions=\"{n}\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">trajectory.h5:/particles/all/radius</DataItem>\n</Attribute>\n</Grid>\n",
+            "<Grid Name=\"frame{f}\" GridType=\"Collection\" CollectionType=\"Spatial\">\n<Time Value=\"{t:.9e}\"/>\n\
+             <Grid Name=\"drum\" GridType=\"Uniform\">\n<Topology TopologyType=\"Triangle\" NumberOfElements=\"{facets}\">\n\
+             <DataItem Dimensions=\"{facets} 3\" NumberType=\"Int\" Precision=\"4\" Format=\"HDF\">trajectory.h5:/drum/connectivity</DataItem>\n</Topology>\n\
+             <Geometry GeometryType=\"XYZ\">\n<DataItem ItemType=\"HyperSlab\" Dimensions=\"{nv} 3\">\n<DataItem Dimensions=\"3 3\" Format=\"XML\">{f} 0 0 1 1 1 1 {nv} 3</DataItem>\n\
+             <DataItem Dimensions=\"{frames} {nv} 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">trajectory.h5:/drum/position/value</DataItem>\n</DataItem>\n</Geometry>\n</Grid>\n"
+        ));
+        s.push_str(&format!(
+            "<Grid Name=\"particles\" GridType=\"Uniform\">\n<Topology TopologyType=\"Polyvertex\" NumberOfElements=\"{n}\"/>\n<Geometry GeometryType=\"XYZ\">\n{}</Geometry>\n<Attribute Name=\"velocity\" AttributeType=\"Vector\" Center=\"Node\">\n{}</Attribute>\n<Attribute Name=\"wet\" AttributeType=\"Scalar\" Center=\"Node\">\n{}</Attribute>\n<Attribute Name=\"granule\" AttributeType=\"Scalar\" Center=\"Node\">\n{}</Attribute>\n<Attribute Name=\"radius\" AttributeType=\"Scalar\" Center=\"Node\">\n<DataItem Dimensions=\"{n}\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">trajectory.h5:/particles/all/radius</DataItem>\n</Attribute>\n</Grid>\n</Grid>\n",
             slab("/particles/all/position/value", 3, "Float", 8),
             slab("/particles/all/velocity/value", 3, "Float", 8),
             slab("/particles/all/wet/value", 1, "UChar", 1),
@@ -293,4 +386,103 @@ pub fn describe(path: &Path) -> Option<String> {
         times.first().copied().unwrap_or(0.0),
         times.last().copied().unwrap_or(0.0),
     ))
+}
+
+/// One frame read back from `trajectory.h5` (particles in id order).
+#[derive(Debug, Clone)]
+pub struct Frame {
+    pub step: i64,
+    /// [s]
+    pub time: f64,
+    /// [m], lab frame.
+    pub position: Vec<[f64; 3]>,
+    pub wet: Vec<u8>,
+    pub granule: Vec<u8>,
+    /// The drum's facet vertices [m], lab frame (schema 2; empty in 1).
+    pub drum: Vec<[f64; 3]>,
+    /// Drum angle [rad] (schema 2; NaN in 1).
+    pub drum_angle: f64,
+}
+
+/// Reads frames of a drum trajectory one at a time.
+pub struct TrajectoryReader {
+    file: hdf5::File,
+    pub frames: usize,
+    /// [m], id order.
+    pub radius: Vec<f64>,
+    pub steps: Vec<i64>,
+    pub times: Vec<f64>,
+}
+
+impl TrajectoryReader {
+    pub fn open(path: &Path) -> Result<Self, String> {
+        if !path.exists() {
+            return Err(format!("no trajectory file {}", path.display()));
+        }
+        let file = hdf5::File::open(path)
+            .map_err(|x| format!("{} is not a readable HDF5 file: {x}", path.display()))?;
+        let read = |name: &str| {
+            file.dataset(name)
+                .map_err(|x| format!("{}: no `{name}`: {x}", path.display()))
+        };
+        let radius: Vec<f64> = read("particles/all/radius")?
+            .read_raw()
+            .map_err(e("radius"))?;
+        let steps: Vec<i64> = read("particles/all/position/step")?
+            .read_raw()
+            .map_err(e("step"))?;
+        let times: Vec<f64> = read("particles/all/position/time")?
+            .read_raw()
+            .map_err(e("time"))?;
+        let frames = read("particles/all/position/value")?.shape()[0];
+        if steps.len() != frames || times.len() != frames {
+            return Err(format!("{}: frame counts disagree", path.display()));
+        }
+        Ok(TrajectoryReader {
+            file,
+            frames,
+            radius,
+            steps,
+            times,
+        })
+    }
+
+    pub fn frame(&self, k: usize) -> Result<Frame, String> {
+        if k >= self.frames {
+            return Err(format!("frame {k} of {} frames", self.frames));
+        }
+        let n = self.radius.len();
+        let ds = |name: &str| self.file.dataset(name).map_err(e("frame"));
+        let pos: Array2<f64> = ds("particles/all/position/value")?
+            .read_slice(s![k, .., ..])
+            .map_err(e("position"))?;
+        let flags = |name: &str| -> Result<Vec<u8>, String> {
+            let a: ndarray::Array1<u8> = ds(name)?.read_slice(s![k, ..]).map_err(e(name))?;
+            Ok(a.to_vec())
+        };
+        let (drum, drum_angle) = match self.file.dataset("drum/position/value") {
+            Ok(d) => {
+                let v: Array2<f64> = d.read_slice(s![k, .., ..]).map_err(e("drum"))?;
+                let a: ndarray::Array1<f64> = ds("drum/angle/value")?
+                    .read_slice(s![k..k + 1])
+                    .map_err(e("drum angle"))?;
+                (
+                    v.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect(),
+                    a[0],
+                )
+            }
+            Err(_) => (Vec::new(), f64::NAN),
+        };
+        Ok(Frame {
+            step: self.steps[k],
+            time: self.times[k],
+            position: (0..n)
+                .map(|i| [pos[[i, 0]], pos[[i, 1]], pos[[i, 2]]])
+                .collect(),
+            wet: flags("particles/all/wet/value")?,
+            granule: flags("particles/all/granule/value")?,
+            drum,
+            drum_angle,
+        })
+    }
 }

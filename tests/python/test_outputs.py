@@ -99,3 +99,30 @@ def test_trajectory_opens_in_mdanalysis(run_dir):
     assert u.trajectory.n_frames == frames
     u.trajectory[-1]
     assert abs(u.atoms.positions - last).max() < 1e-6 * abs(last).max()
+
+
+def test_xdmf_drum_and_particles_reference_the_trajectory(run_dir):
+    """Every HDF path the XDMF sidecar names exists, with the dimensions it
+    states; the drum's vertices at each frame are one mesh turned by that
+    frame's angle about z (what ParaView shows turning with the particles)."""
+    import re
+    import numpy as np
+
+    xdmf = (run_dir / "trajectory.xdmf").read_text()
+    refs = re.findall(r'<DataItem Dimensions="([0-9 ]+)"[^>]*Format="HDF">trajectory\.h5:([^<]+)</DataItem>', xdmf)
+    assert refs
+    with h5py.File(run_dir / "trajectory.h5", "r") as f:
+        for dims, path in refs:
+            assert path in f, path
+            assert tuple(int(d) for d in dims.split()) == f[path].shape, path
+        assert xdmf.count('<Grid Name="drum"') == f["drum/angle/value"].shape[0]
+        pos, angle = f["drum/position/value"][()], f["drum/angle/value"][()]
+        conn = f["drum/connectivity"][()]
+        assert conn.shape == (pos.shape[1] // 3, 3) and conn.max() == pos.shape[1] - 1
+        assert (np.diff(angle) > 0).all()
+        def to_drum_frame(k):  # turn frame k back by its drum angle about z
+            c, s = np.cos(angle[k]), np.sin(angle[k])
+            turn = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            return pos[k] @ turn  # row vectors: v @ R = R^T v = R(-angle) v
+        for k in range(len(angle)):
+            assert np.allclose(to_drum_frame(k), to_drum_frame(0), rtol=0, atol=1e-12)
