@@ -10,23 +10,8 @@ use std::time::{Duration, Instant};
 mod common;
 use common::{drum, Scratch};
 
-/// Two points (two seeds) of a 200-particle wet drum, about 4 s each.
-const TINY: &str = r#"
-name = "tiny"
-base = "quick"
-seeds = [1, 2]
-rotations = 2.0
-checkpoint_every = "4000steps"
-[set]
-"particles.count" = 200
-"wetting.after_rotations" = 0.4
-"wetting.seed_granule" = 20
-"wetting.free_wet" = 30
-"run.frames_per_rotation" = 2
-[[axis]]
-key = "contact.friction"
-values = [0.6]
-"#;
+/// Two points (two seeds) of a 200-particle wet drum (shared with tests/slurm/sweep.sh).
+const TINY: &str = include_str!("sweeps/tiny.toml");
 
 fn write(dir: &Path, name: &str, text: &str) -> String {
     let p = dir.join(name);

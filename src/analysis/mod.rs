@@ -1,6 +1,7 @@
 //! `drum analyze`: fits of eqs. (16)-(18) to a run's `summary.csv`, `fit.json`
 //! and PNG plots of N_g, N+ and N- with the fitted curves (Figs. 6 and 8).
 
+pub mod figure;
 pub mod fit;
 pub mod plot;
 pub mod render;

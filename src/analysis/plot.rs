@@ -1,7 +1,8 @@
-//! PNG plots of the granule series with the fitted curves (after the paper's
-//! Figs. 6 and 8). Text is drawn with DejaVu Sans from the system
+//! Plots of a run's granule series with the fitted curves (after the paper's
+//! Figs. 6 and 8), PNG and SVG, and the font every figure uses. Text is drawn with DejaVu Sans from the system
 //! (Debian's `fonts-dejavu-core`).
 
+use super::figure::{model_line, save, Curve, Figure, PALETTE};
 use super::{Analysis, Series};
 use plotters::prelude::*;
 use std::path::Path;
@@ -25,105 +26,44 @@ pub fn register_font() -> Result<(), String> {
     .clone()
 }
 
-type Curve<'a> = (&'a str, &'a [f64], RGBColor, Box<dyn Fn(f64) -> f64 + 'a>);
-
-fn chart(
-    path: &Path,
-    title: &str,
-    y_label: &str,
-    n_r: &[f64],
-    curves: &[Curve],
-) -> Result<(), String> {
-    let err = |e: &dyn std::fmt::Display| format!("plot {}: {e}", path.display());
-    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let x_max = n_r.iter().copied().fold(1e-9, f64::max);
-    let y_max = curves
-        .iter()
-        .flat_map(|c| c.1.iter().copied())
-        .fold(1.0, f64::max)
-        * 1.1;
-    let mut ch = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 26))
-        .margin(20)
-        .x_label_area_size(50)
-        .y_label_area_size(70)
-        .build_cartesian_2d(0.0..x_max * 1.02, 0.0..y_max)
-        .map_err(|e| err(&e))?;
-    ch.configure_mesh()
-        .x_desc("N_r (rotations since wetting)")
-        .y_desc(y_label)
-        .label_style(("sans-serif", 16))
-        .draw()
-        .map_err(|e| err(&e))?;
-    for (name, ys, color, model) in curves {
-        let color = *color;
-        ch.draw_series(
-            n_r.iter()
-                .zip(ys.iter())
-                .map(|(&x, &y)| Circle::new((x, y), 4, color.filled())),
-        )
-        .map_err(|e| err(&e))?
-        .label(*name)
-        .legend(move |(x, y)| Circle::new((x, y), 4, color.filled()));
-        let steps = 200;
-        ch.draw_series(LineSeries::new(
-            (0..=steps).map(|k| {
-                let x = x_max * k as f64 / steps as f64;
-                (x, model(x))
-            }),
-            color.stroke_width(2),
-        ))
-        .map_err(|e| err(&e))?;
-    }
-    ch.configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 16))
-        .draw()
-        .map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))?;
-    Ok(())
-}
-
+/// `granule_size` (eq. 16 on N_g) and `accretion_erosion` (eqs. 17-18), PNG and SVG.
 pub fn plots(run_dir: &Path, a: &Analysis, s: &Series) -> Result<(), String> {
-    register_font()?;
     let m = a.model;
     let g = &a.growth_eq16;
     let (gp, gm) = (g.k_plus.unwrap_or(f64::NAN), g.k_minus);
-    chart(
-        &run_dir.join("granule_size.png"),
-        &format!("Granule size, eq. (16): k+ = {gp:.3}, k- = {gm:.3}"),
-        "N_g",
-        &s.n_r,
-        &[(
-            "N_g",
-            &s.n_g,
-            BLUE,
-            Box::new(move |x| m.granule_size(x, gp, gm)),
-        )],
+    let x_max = s.n_r.iter().copied().fold(1e-9, f64::max);
+    let points =
+        |ys: &[f64]| -> Vec<(f64, f64)> { s.n_r.iter().copied().zip(ys.iter().copied()).collect() };
+    let n_r = "N_r (rotations since wetting)".to_string();
+    save(
+        &run_dir.join("granule_size"),
+        &Figure {
+            title: format!("Granule size, eq. (16): k+ = {gp:.3}, k- = {gm:.3}"),
+            x_desc: n_r.clone(),
+            y_desc: "N_g".into(),
+            curves: vec![Curve::markers("N_g", PALETTE[0], points(&s.n_g))
+                .with_line(model_line(x_max, |x| m.granule_size(x, gp, gm)), false)],
+            frontier: Vec::new(),
+        },
     )?;
     let ap = a.accretion_eq18.k_plus.unwrap_or(f64::NAN);
     let am = a.accretion_eq18.k_minus;
     let em = a.erosion_eq17.k_minus;
-    chart(
-        &run_dir.join("accretion_erosion.png"),
-        &format!("Accretion (18): k+ = {ap:.3}; erosion (17): k- = {em:.3}"),
-        "cumulative events",
-        &s.n_r,
-        &[
-            (
-                "N+ (accretions)",
-                &s.n_plus,
-                RED,
-                Box::new(move |x| m.accretions(x, ap, am)),
-            ),
-            (
-                "N- (erosions)",
-                &s.n_minus,
-                BLACK,
-                Box::new(move |x| m.erosions(x, em)),
-            ),
-        ],
-    )
+    save(
+        &run_dir.join("accretion_erosion"),
+        &Figure {
+            title: format!("Accretion (18): k+ = {ap:.3}; erosion (17): k- = {em:.3}"),
+            x_desc: n_r,
+            y_desc: "cumulative events".into(),
+            curves: vec![
+                Curve::markers("N+ (accretions)", PALETTE[3], points(&s.n_plus))
+                    .with_line(model_line(x_max, |x| m.accretions(x, ap, am)), false),
+                Curve::markers("N- (erosions)", PALETTE[0], points(&s.n_minus))
+                    .with_line(model_line(x_max, |x| m.erosions(x, em)), true)
+                    .open(),
+            ],
+            frontier: Vec::new(),
+        },
+    )?;
+    Ok(())
 }

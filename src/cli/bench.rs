@@ -9,7 +9,7 @@ use std::time::Instant;
 
 #[derive(clap::Args)]
 pub struct BenchArgs {
-    /// Configuration file (default: the `bench-liggghts` preset, the drum of ../shared/bench).
+    /// Configuration file (default: the `bench-liggghts` preset, the drum of benches/peers/liggghts/).
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Preset instead of a file.

@@ -2,7 +2,7 @@
 //! own co-rotating frame (axis z through the origin).
 //!
 //! The triangulation is that of YADE's `geom.facetCylinder(segmentsNumber = n,
-//! wallMask = 7)` and of `../shared/bench/make_drum_stl.py`: per sector k, one
+//! wallMask = 7)` and of `benches/peers/liggghts/make_drum_stl.py`: per sector k, one
 //! fan triangle on each end cap and two on the side, facet index `4 k + t`.
 
 use crate::model::Vec3;

@@ -1,5 +1,5 @@
 //! Free-surface inclination beta and filling level, by the method of
-//! `../shared/bench/surface_angle.py` so that our angles compare with the peers':
+//! `benches/peers/liggghts/surface_angle.py` so that our angles compare with the peers':
 //! particles in the middle third of the drum length (|z| < L/6) are binned along
 //! the horizontal cross-section coordinate x (bin width `bin`); per bin the
 //! highest particle top y + r marks the surface; a least-squares line y = a x + b

@@ -55,22 +55,7 @@ state=$(mktemp -d /tmp/drum-slurm-sweep.XXXXXX)
 # shellcheck disable=SC1091
 . "$state/env.sh"
 
-cat >"$state/tiny.toml" <<'EOF'
-name = "tiny"
-base = "quick"
-seeds = [1, 2]
-rotations = 3.0
-checkpoint_every = "4000steps"
-[set]
-"particles.count" = 200
-"wetting.after_rotations" = 0.4
-"wetting.seed_granule" = 20
-"wetting.free_wet" = 30
-"run.frames_per_rotation" = 2
-[[axis]]
-key = "contact.friction"
-values = [0.6]
-EOF
+cp "$repo/tests/sweeps/tiny.toml" "$state/tiny.toml"
 root=$state/root
 
 # The split: MaxArraySize 1 gives one array per point, each with its offset.

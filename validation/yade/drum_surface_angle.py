@@ -1,6 +1,7 @@
-# YADE 2023.02a reference: dynamic free-surface angle of the dry mm-scale drum of
-# ../shared/bench/ (48-sided facet prism, D = 44 mm, L = 36 mm, Fr = 0.5, 5000 spheres
-# of 1/3/5 mm, k_n = 1000 N/m, k_t = 800 N/m, mu = 0.5, per-class damping in series).
+# YADE 2023.02a reference: dynamic free-surface angle of the dry mm-scale bench drum of
+# benches/peers/ (runs/bench-liggghts.toml; 48-sided facet prism, D = 44 mm, L = 36 mm,
+# Fr = 0.5, 5000 spheres of 1/3/5 mm, k_n = 1000 N/m, k_t = 800 N/m, mu = 0.5, per-class
+# damping in series).
 #
 # Regenerate (one seed per run, from the repository root):
 #   DRUM_SEED=1 yade -n -j1 -x validation/yade/drum_surface_angle.py
@@ -9,10 +10,13 @@
 # Each writes validation/reference/yade/drum_surface_angle_seed<S>.csv: one row per snapshot
 # (every 0.02 s of rotation), columns rotation, time_s, beta_deg, fill.
 #
-# The set-up is that of ../shared/bench/yade_drum.py and make_particles.py, with the
-# placement seed as the one thing varied; the angle is measured as in
-# ../shared/bench/surface_angle.py and in drum's observe::surface (|z| < L/6, 2 mm bins
-# in x, highest sphere top per bin, least-squares line over |x| < 0.6 R).
+# The parameters are those of benches/peers/liggghts/drum_params.py, written out here;
+# the particles are placed as benches/peers/liggghts/make_particles.py places them, with
+# the placement seed as the one thing varied; the angle is measured as in
+# benches/peers/liggghts/surface_angle.py and in drum's observe::surface (|z| < L/6,
+# 2 mm bins in x, highest sphere top per bin, least-squares line over |x| < 0.6 R).
+# The script reads no other file. Its set-up follows the bench set's YADE deck
+# (yade_drum.py), which is not in this repository.
 import math, os, time
 import numpy as np
 from yade import geom, utils
