@@ -201,17 +201,35 @@ fn seed_and_bridge_volume_take_effect() {
 fn bench_reports_speed_and_phases() {
     let dir = Scratch::new("cmd", "bench");
     let cfg = small(&dir, "small.toml", |c| c.wetting = None);
-    let o = drum(&[
-        "bench",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--threads",
-        "1,2",
-        "--steps",
-        "300",
-        "--warm-rotations",
-        "0.02",
-    ]);
+    let json = dir.join("bench.json");
+    // The speed file goes to the scratch directory, not the user's cache.
+    let o = Command::new(env!("CARGO_BIN_EXE_drum"))
+        .args([
+            "bench",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--threads",
+            "1,2",
+            "--steps",
+            "300",
+            "--warm-rotations",
+            "0.02",
+            "--json",
+            json.to_str().unwrap(),
+        ])
+        .env("XDG_CACHE_HOME", dir.join("cache"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let results = doc["results"].as_array().unwrap();
+    assert_eq!(results.len(), 2);
+    assert_eq!(results[1]["threads"], 2);
+    assert!(results[0]["particle_steps_per_s"].as_f64().unwrap() > 0.0);
+    assert!(results[0]["phases_s"]["pair_forces"].as_f64().unwrap() >= 0.0);
+    assert_eq!(doc["particles"], 400);
+    assert!(dir.join("cache/drum/speed.toml").is_file());
     let text = String::from_utf8_lossy(&o.stdout);
     assert_eq!(text.matches("threads=").count(), 2, "{text}");
     assert!(text.contains("phases [s]: kick+drift"), "{text}");

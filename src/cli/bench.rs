@@ -27,6 +27,9 @@ pub struct BenchArgs {
     /// Override one config key, `section.key=value`, repeatable.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Also write the figures and per-phase times as JSON to FILE.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
 }
 
 pub fn run(args: BenchArgs) -> Result<(), Failure> {
@@ -77,6 +80,7 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
         .map_err(|e| Failure::runtime(e.0))?;
     let mut last = 0.0;
     let mut measured: Vec<(usize, f64)> = Vec::new();
+    let mut results: Vec<serde_json::Value> = Vec::new();
     let start_state = sim.state.clone();
     let start_engine = sim.engine.clone();
     for &t in &threads {
@@ -97,6 +101,20 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
             args.steps, sim.totals.rebuilds
         );
         let tm = sim.totals.times;
+        results.push(serde_json::json!({
+            "threads": t,
+            "wall_s": wall,
+            "particle_steps_per_s": last,
+            "neighbour_builds": sim.totals.rebuilds,
+            "phases_s": {
+                "kick_and_drift": tm.kick_and_drift,
+                "neighbours": tm.neighbours,
+                "pair_forces": tm.pair_forces,
+                "walls_and_sums": tm.walls_and_sums,
+                "rescale_and_commit": tm.rescale_and_commit,
+                "gather_and_kick": tm.gather_and_kick,
+            },
+        }));
         println!(
             "  phases [s]: kick+drift {:.3}, neighbours {:.3}, pair forces {:.3}, walls+sums {:.3}, rescale+commit {:.3}, gather+kick {:.3}",
             tm.kick_and_drift, tm.neighbours, tm.pair_forces, tm.walls_and_sums, tm.rescale_and_commit, tm.gather_and_kick
@@ -122,6 +140,28 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
         if written.is_some() {
             println!("speed kept in {} for cost estimates", path.display());
         }
+    }
+    if let Some(path) = &args.json {
+        let unix_s = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        let doc = serde_json::json!({
+            "schema_version": 1,
+            "program": crate::simulation::checkpoint::program_version(),
+            "deck": config.name,
+            "particles": n,
+            "steps": args.steps,
+            "warm_rotations": args.warm_rotations,
+            "dt_s": params.dt,
+            "cores_available": std::thread::available_parallelism().map_or(1, |c| c.get()),
+            "unix_time_s": unix_s,
+            "results": results,
+        });
+        let text =
+            serde_json::to_string_pretty(&doc).map_err(|e| Failure::runtime(e.to_string()))?;
+        crate::io::write_atomic(path, text.as_bytes())
+            .map_err(|e| Failure::runtime(format!("cannot write {}: {e}", path.display())))?;
+        println!("figures written to {}", path.display());
     }
     println!("particle_steps_per_s={last:.4e}");
     Ok(())
