@@ -78,7 +78,7 @@ pub fn run(args: AnalyzeArgs) -> Result<(), Failure> {
         a.asymptotic_granule_size
     );
     println!(
-        "wrote {}/fit.json, granule_size.png, accretion_erosion.png",
+        "wrote {}/fit.json, granule_size.png/.svg, accretion_erosion.png/.svg",
         args.run_dir.display()
     );
     Ok(())
