@@ -229,6 +229,7 @@ fn bench_reports_speed_and_phases() {
     assert!(results[0]["particle_steps_per_s"].as_f64().unwrap() > 0.0);
     assert!(results[0]["phases_s"]["pair_forces"].as_f64().unwrap() >= 0.0);
     assert_eq!(doc["particles"], 400);
+    assert!(doc["peak_resident_bytes"].as_u64().unwrap() > 1_000_000);
     assert!(dir.join("cache/drum/speed.toml").is_file());
     let text = String::from_utf8_lossy(&o.stdout);
     assert_eq!(text.matches("threads=").count(), 2, "{text}");

@@ -141,6 +141,14 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
             println!("speed kept in {} for cost estimates", path.display());
         }
     }
+    let peak = peak_resident_bytes();
+    if let Some(b) = peak {
+        println!(
+            "peak resident memory {:.1} MB, {:.0} bytes per particle (VmHWM, whole process)",
+            b as f64 / 1e6,
+            b as f64 / n as f64
+        );
+    }
     if let Some(path) = &args.json {
         let unix_s = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
@@ -154,6 +162,7 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
             "warm_rotations": args.warm_rotations,
             "dt_s": params.dt,
             "cores_available": std::thread::available_parallelism().map_or(1, |c| c.get()),
+            "peak_resident_bytes": peak,
             "unix_time_s": unix_s,
             "results": results,
         });
@@ -165,4 +174,18 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
     }
     println!("particle_steps_per_s={last:.4e}");
     Ok(())
+}
+
+/// The process's peak resident set size (`VmHWM` of /proc/self/status) [bytes].
+fn peak_resident_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let kb: u64 = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))?
+        .trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse()
+        .ok()?;
+    Some(kb * 1024)
 }
