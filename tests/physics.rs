@@ -246,3 +246,56 @@ fn clipped_restitution_mode_gives_the_target_for_every_class_pair() {
         }
     }
 }
+
+/// `contact.damping = "restitution_clipped"` for particle-wall contacts: a
+/// sphere of each class thrown head-on at a side facet of the drum (no
+/// gravity, no friction, no rotation) rebounds with the target e, with the
+/// wall's own effective mass (the particle's) and the force clipped at >= 0.
+#[test]
+fn clipped_restitution_mode_gives_the_target_at_the_walls() {
+    for target in [0.1, 0.5] {
+        let mut c = config::preset("quick").unwrap();
+        c.contact.damping = Some(config::schema::DampingModel::RestitutionClipped);
+        c.contact.restitution = Some(target);
+        c.contact.friction = 0.0;
+        c.contact.wall_friction = Some(0.0);
+        c.time.dt_per_collision_time = 0.0005;
+        let params = resolve(&c).unwrap();
+        let mesh = drum::geometry::DrumMesh::new(
+            params.drum.radius,
+            params.drum.length,
+            params.drum.sides,
+        );
+        // A side facet (4 per sector: top, bottom, two sides) and its centroid.
+        let facet = mesh.facets[4 * (params.drum.sides as usize / 4) + 2].clone();
+        let centroid = (facet.a + facet.b + facet.c) / 3.0;
+        for class in 0..params.classes.len() as u8 {
+            let r = params.classes[class as usize].radius;
+            let speed = 0.02;
+            let placed = [Placed {
+                position: centroid + facet.normal * (1.01 * r),
+                velocity: -facet.normal * speed,
+                class,
+            }];
+            let (mut engine, mut state) = build(params.clone(), &placed);
+            engine.gravity = Vec3::zeros();
+            refresh_forces(&mut engine, &mut state);
+            let mut touched = false;
+            for _ in 0..400_000 {
+                engine.step(&mut state);
+                let gap = (state.particles.position[0] - centroid).dot(&facet.normal) - r;
+                touched |= gap < 0.0;
+                if touched && gap > 0.0 {
+                    break;
+                }
+            }
+            assert!(touched, "class {class}: never reached the wall");
+            let e = state.particles.velocity[0].dot(&facet.normal) / speed;
+            // The tolerance of the pair test above, for the same reasons.
+            assert!(
+                (e - target).abs() < 0.01 * target,
+                "class {class}: wall e = {e}, target {target}"
+            );
+        }
+    }
+}
