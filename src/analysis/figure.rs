@@ -54,8 +54,8 @@ pub struct Figure {
     pub x_desc: String,
     pub y_desc: String,
     pub curves: Vec<Curve>,
-    /// A polyline drawn in black (the phase diagram's frontier).
-    pub frontier: Vec<(f64, f64)>,
+    /// Segments drawn in black (the phase diagram's frontier), each a polyline.
+    pub frontier: Vec<Vec<(f64, f64)>>,
 }
 
 pub const PALETTE: [RGBColor; 8] = [
@@ -96,7 +96,7 @@ where
         .curves
         .iter()
         .flat_map(|c| c.points.iter().chain(c.line.iter()).map(|p| p.0))
-        .chain(f.frontier.iter().map(|p| p.0));
+        .chain(f.frontier.iter().flatten().map(|p| p.0));
     let (x0, x1) = range(xs);
     let ys = f
         .curves
@@ -112,7 +112,7 @@ where
                 .chain(c.line.iter().map(|p| p.1))
                 .collect::<Vec<_>>()
         })
-        .chain(f.frontier.iter().map(|p| p.1));
+        .chain(f.frontier.iter().flatten().map(|p| p.1));
     let (y0, y1) = range(ys);
     let mut ch = ChartBuilder::on(&root)
         .caption(&f.title, ("sans-serif", 22))
@@ -172,14 +172,15 @@ where
             }
         }
     }
-    if f.frontier.len() > 1 {
-        ch.draw_series(LineSeries::new(
-            f.frontier.iter().copied(),
-            BLACK.stroke_width(2),
-        ))
+    if !f.frontier.is_empty() {
+        ch.draw_series(
+            f.frontier
+                .iter()
+                .map(|seg| PathElement::new(seg.clone(), BLACK.stroke_width(3))),
+        )
         .map_err(|e| err(&e))?
-        .label("frontier (midpoints between survived and vanished)")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+        .label("frontier (cell edges between survived and vanished)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(3)));
     }
     ch.configure_series_labels()
         .background_style(WHITE.mix(0.85))

@@ -503,8 +503,8 @@ fn figures(
         files.extend(save(
             &sweep.root.join("phase_diagram"),
             &Figure {
-                title: format!("{name}: phase diagram ({crit}, majority of seeds)"),
-                x_desc: sweep.file.axis[0].key.clone(),
+                title: format!("{name}: filled survived, open vanished (majority of seeds)"),
+                x_desc: format!("{}   [{crit}]", sweep.file.axis[0].key),
                 y_desc: sweep.file.axis[1].key.clone(),
                 curves: vec![
                     Curve::markers("survived", PALETTE[0], survived),
@@ -518,27 +518,61 @@ fn figures(
     Ok(files)
 }
 
-/// The frontier of a phase diagram: for each x, the midpoints in y between
-/// neighbouring points of different outcome, joined in x order.
-pub fn frontier(cells: &[(f64, f64, bool)]) -> Vec<(f64, f64)> {
-    let mut xs: Vec<f64> = cells.iter().map(|c| c.0).collect();
-    xs.sort_by(f64::total_cmp);
-    xs.dedup();
-    let mut line = Vec::new();
-    for x in xs {
-        let mut col: Vec<(f64, bool)> = cells
+/// The frontier of a phase diagram on its grid: the cell edges between
+/// neighbouring points of different outcome. Each grid point owns the cell
+/// reaching halfway to its neighbours (as far again past the outermost); a
+/// vertical edge lies halfway between x-neighbours, a horizontal one halfway
+/// between y-neighbours. Returns the segments, each two end points.
+pub fn frontier(cells: &[(f64, f64, bool)]) -> Vec<Vec<(f64, f64)>> {
+    let axis = |f: fn(&(f64, f64, bool)) -> f64| {
+        let mut v: Vec<f64> = cells.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        v
+    };
+    let (xs, ys) = (axis(|c| c.0), axis(|c| c.1));
+    // The cell bounds around grid value k of `v`.
+    let bounds = |v: &[f64], k: usize| -> (f64, f64) {
+        let lo = if k > 0 {
+            0.5 * (v[k - 1] + v[k])
+        } else if v.len() > 1 {
+            v[0] - 0.5 * (v[1] - v[0])
+        } else {
+            v[0] - 0.5
+        };
+        let n = v.len();
+        let hi = if k + 1 < n {
+            0.5 * (v[k] + v[k + 1])
+        } else if n > 1 {
+            v[n - 1] + 0.5 * (v[n - 1] - v[n - 2])
+        } else {
+            v[0] + 0.5
+        };
+        (lo, hi)
+    };
+    let outcome = |i: usize, j: usize| {
+        cells
             .iter()
-            .filter(|c| c.0 == x)
-            .map(|c| (c.1, c.2))
-            .collect();
-        col.sort_by(|a, b| a.0.total_cmp(&b.0));
-        for w in col.windows(2) {
-            if w[0].1 != w[1].1 {
-                line.push((x, 0.5 * (w[0].0 + w[1].0)));
+            .find(|c| c.0 == xs[i] && c.1 == ys[j])
+            .map(|c| c.2)
+    };
+    let mut segments = Vec::new();
+    for i in 0..xs.len() {
+        for j in 0..ys.len() {
+            let Some(here) = outcome(i, j) else { continue };
+            if i + 1 < xs.len() && outcome(i + 1, j).is_some_and(|o| o != here) {
+                let x = 0.5 * (xs[i] + xs[i + 1]);
+                let (y0, y1) = bounds(&ys, j);
+                segments.push(vec![(x, y0), (x, y1)]);
+            }
+            if j + 1 < ys.len() && outcome(i, j + 1).is_some_and(|o| o != here) {
+                let y = 0.5 * (ys[j] + ys[j + 1]);
+                let (x0, x1) = bounds(&xs, i);
+                segments.push(vec![(x0, y), (x1, y)]);
             }
         }
     }
-    line
+    segments
 }
 
 #[cfg(test)]
@@ -562,6 +596,14 @@ mod tests {
             (2.0, 3.0, false),
             (2.0, 5.0, true),
         ];
-        assert_eq!(frontier(&cells), vec![(1.0, 2.0), (2.0, 4.0)]);
+        // Grid x = {1, 2}, y = {1, 3, 5}; (1, 5) is not computed.
+        assert_eq!(
+            frontier(&cells),
+            vec![
+                vec![(0.5, 2.0), (1.5, 2.0)], // (1,1) vanished | (1,3) survived
+                vec![(1.5, 2.0), (1.5, 4.0)], // (1,3) survived | (2,3) vanished
+                vec![(1.5, 4.0), (2.5, 4.0)], // (2,3) vanished | (2,5) survived
+            ]
+        );
     }
 }
