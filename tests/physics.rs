@@ -205,6 +205,18 @@ fn paper_damping_is_stable_where_explicit_damping_diverges() {
     );
 }
 
+/// The `quick` preset with `restitution_clipped` at `target`, no friction
+/// (particles or walls), dt = t_c/2000.
+fn clipped_restitution_params(target: f64) -> Params {
+    let mut c = config::preset("quick").unwrap();
+    c.contact.damping = Some(config::schema::DampingModel::RestitutionClipped);
+    c.contact.restitution = Some(target);
+    c.contact.friction = 0.0;
+    c.contact.wall_friction = Some(0.0);
+    c.time.dt_per_collision_time = 0.0005;
+    resolve(&c).unwrap()
+}
+
 /// `contact.damping = "restitution_clipped"`: the head-on collision of every
 /// pair of size classes (and so of size ratios 1, 2 and 3 in the quick
 /// preset) rebounds with the target e although the force is clipped at >= 0,
@@ -212,12 +224,7 @@ fn paper_damping_is_stable_where_explicit_damping_diverges() {
 #[test]
 fn clipped_restitution_mode_gives_the_target_for_every_class_pair() {
     for target in [0.1, 0.5] {
-        let mut c = config::preset("quick").unwrap();
-        c.contact.damping = Some(config::schema::DampingModel::RestitutionClipped);
-        c.contact.restitution = Some(target);
-        c.contact.friction = 0.0;
-        c.time.dt_per_collision_time = 0.0005;
-        let params = resolve(&c).unwrap();
+        let params = clipped_restitution_params(target);
         for classes in [[0u8, 0u8], [0, 1], [0, 2], [1, 2]] {
             let speed = 0.02;
             let r = params.classes[classes[0] as usize].radius;
@@ -254,13 +261,7 @@ fn clipped_restitution_mode_gives_the_target_for_every_class_pair() {
 #[test]
 fn clipped_restitution_mode_gives_the_target_at_the_walls() {
     for target in [0.1, 0.5] {
-        let mut c = config::preset("quick").unwrap();
-        c.contact.damping = Some(config::schema::DampingModel::RestitutionClipped);
-        c.contact.restitution = Some(target);
-        c.contact.friction = 0.0;
-        c.contact.wall_friction = Some(0.0);
-        c.time.dt_per_collision_time = 0.0005;
-        let params = resolve(&c).unwrap();
+        let params = clipped_restitution_params(target);
         let mesh = drum::geometry::DrumMesh::new(
             params.drum.radius,
             params.drum.length,

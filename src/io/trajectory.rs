@@ -69,6 +69,50 @@ fn group(parent: &hdf5::Group, name: &str) -> Result<hdf5::Group, String> {
         .map_err(e(name))
 }
 
+/// An extendable (frames, n, 3) f64 dataset, one rotation of frames per
+/// deflated chunk, with its SI unit (`si_unit`, not `unit`: MDAnalysis' H5MD
+/// reader refuses SI length units ("m"); see schemas/trajectory.md).
+fn vectors_per_frame(
+    g: &hdf5::Group,
+    name: &str,
+    n: usize,
+    chunk: usize,
+    unit: &str,
+) -> Result<hdf5::Dataset, String> {
+    let d = g
+        .new_dataset::<f64>()
+        .obj_track_times(false)
+        .shape((0.., n, 3))
+        .chunk((chunk, n, 3))
+        .deflate(4)
+        .create(name)
+        .map_err(e(name))?;
+    if !unit.is_empty() {
+        str_attr(&d, "si_unit", unit)?;
+    }
+    Ok(d)
+}
+
+/// An extendable 1-D dataset with one value per frame, and its SI unit if any.
+fn one_per_frame<T: hdf5::H5Type>(
+    g: &hdf5::Group,
+    name: &str,
+    chunk: usize,
+    unit: &str,
+) -> Result<hdf5::Dataset, String> {
+    let d = g
+        .new_dataset::<T>()
+        .obj_track_times(false)
+        .shape(0..)
+        .chunk(chunk)
+        .create(name)
+        .map_err(e(name))?;
+    if !unit.is_empty() {
+        str_attr(&d, "si_unit", unit)?;
+    }
+    Ok(d)
+}
+
 /// The H5MD elements with one value per particle and frame: (name, components, unit).
 const ELEMENTS: [(&str, usize, &str); 4] = [
     ("position", 3, "m"),
@@ -142,12 +186,7 @@ impl TrajectoryWriter {
         for (name, comps, unit) in ELEMENTS {
             let g = group(&all, name)?;
             let value = if comps == 3 {
-                g.new_dataset::<f64>()
-                    .obj_track_times(false)
-                    .shape((0.., n, 3))
-                    .chunk((chunk, n, 3))
-                    .deflate(4)
-                    .create("value")
+                vectors_per_frame(&g, "value", n, chunk, unit)?
             } else {
                 g.new_dataset::<u8>()
                     .obj_track_times(false)
@@ -155,28 +194,10 @@ impl TrajectoryWriter {
                     .chunk((chunk, n))
                     .deflate(4)
                     .create("value")
-            }
-            .map_err(e(name))?;
-            if !unit.is_empty() {
-                // Not `unit`: MDAnalysis' H5MD reader refuses SI length units
-                // ("m"), and the file stays SI; see schemas/trajectory.md.
-                str_attr(&value, "si_unit", unit)?;
-            }
-            let step = g
-                .new_dataset::<i64>()
-                .obj_track_times(false)
-                .shape(0..)
-                .chunk(chunk)
-                .create("step")
-                .map_err(e(name))?;
-            let time = g
-                .new_dataset::<f64>()
-                .obj_track_times(false)
-                .shape(0..)
-                .chunk(chunk)
-                .create("time")
-                .map_err(e(name))?;
-            str_attr(&time, "si_unit", "s")?;
+                    .map_err(e(name))?
+            };
+            let step = one_per_frame::<i64>(&g, "step", chunk, "")?;
+            let time = one_per_frame::<f64>(&g, "time", chunk, "s")?;
             series.push((value, step, time));
         }
         // The drum: triangles over three vertices per facet, and per frame
@@ -196,25 +217,8 @@ impl TrajectoryWriter {
             .with_data(&conn)
             .create("connectivity")
             .map_err(e("drum connectivity"))?;
-        let dg = group(&g, "position")?;
-        let position = dg
-            .new_dataset::<f64>()
-            .obj_track_times(false)
-            .shape((0.., nv, 3))
-            .chunk((chunk, nv, 3))
-            .deflate(4)
-            .create("value")
-            .map_err(e("drum position"))?;
-        str_attr(&position, "si_unit", "m")?;
-        let ag = group(&g, "angle")?;
-        let angle = ag
-            .new_dataset::<f64>()
-            .obj_track_times(false)
-            .shape(0..)
-            .chunk(chunk)
-            .create("value")
-            .map_err(e("drum angle"))?;
-        str_attr(&angle, "si_unit", "rad")?;
+        let position = vectors_per_frame(&group(&g, "position")?, "value", nv, chunk, "m")?;
+        let angle = one_per_frame::<f64>(&group(&g, "angle")?, "value", chunk, "rad")?;
         Ok(TrajectoryWriter {
             file,
             partial,
