@@ -59,6 +59,16 @@ fn on_threads<T: Send>(n: usize, f: impl FnOnce() -> T + Send) -> T {
         .install(f)
 }
 
+/// Resumes `ck` on `threads` threads to its configured end, with no observer.
+fn resume_on(threads: usize, ck: drum::simulation::Checkpoint) -> drum::simulation::RunOutcome {
+    on_threads(threads, || {
+        Run::prepare(Plan::resume(ck))
+            .unwrap()
+            .execute(&mut [])
+            .unwrap()
+    })
+}
+
 /// Every checkpoint of a step-cadence run, before and after wetting, written
 /// to a file, read back and resumed, ends on the uninterrupted run's hash
 /// with the same tables.
@@ -91,12 +101,7 @@ fn resuming_every_checkpoint_of_a_step_cadence_run_is_bitwise() {
         let path = dir.join(format!("c{k}.h5"));
         checkpoint::write(&path, ck).unwrap();
         let back = checkpoint::read(&path).unwrap();
-        let out = on_threads(1 + k % 3, || {
-            Run::prepare(Plan::resume(back))
-                .unwrap()
-                .execute(&mut [])
-                .unwrap()
-        });
+        let out = resume_on(1 + k % 3, back);
         assert_eq!(
             out.final_hash, truth.final_hash,
             "resumed from checkpoint {k} (step {})",
@@ -181,12 +186,7 @@ fn the_last_good_checkpoint_survives_a_failure_and_resumes() {
     let log = std::fs::read_to_string(out.join("log.txt")).unwrap();
     assert!(log.contains("error: simulated failure"), "{log}");
     let ck = checkpoint::read(&last).unwrap();
-    let resumed = on_threads(1, || {
-        Run::prepare(Plan::resume(ck))
-            .unwrap()
-            .execute(&mut [])
-            .unwrap()
-    });
+    let resumed = resume_on(1, ck);
     assert_eq!(resumed.final_hash, truth.final_hash);
 }
 
@@ -464,12 +464,7 @@ fn a_deadline_stops_with_a_checkpoint_that_resumes_bitwise() {
     assert_eq!(out.stopped, drum::simulation::StopReason::Deadline);
     let ck = rec.checkpoints.pop().expect("a checkpoint at the deadline");
     assert_eq!(ck.step, out.step);
-    let resumed = on_threads(1, || {
-        Run::prepare(Plan::resume(ck))
-            .unwrap()
-            .execute(&mut [])
-            .unwrap()
-    });
+    let resumed = resume_on(1, ck);
     assert_eq!(resumed.final_hash, truth.final_hash);
 }
 

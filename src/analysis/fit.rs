@@ -152,24 +152,17 @@ fn levenberg_marquardt(
         let trial = [p[0] + step[0], p[1] + step[1]];
         let tr = residuals(trial);
         let tc = cost(&tr);
-        if tc.is_finite() && tc <= c {
-            let small = (step[0].abs() <= 1e-10 * p[0].abs().max(1e-12))
-                && (step[1].abs() <= 1e-10 * p[1].abs().max(1e-12));
-            let gain = c - tc;
+        let small = (step[0].abs() <= 1e-10 * p[0].abs().max(1e-12))
+            && (step[1].abs() <= 1e-10 * p[1].abs().max(1e-12));
+        let (accepted, done) = judge_step(c, tc, small, &mut lambda);
+        if accepted {
             p = trial;
             r = tr;
             c = tc;
-            lambda = (lambda * 0.3).max(1e-12);
-            if small || gain <= 1e-15 * c.max(1e-300) {
-                converged = true;
-                break;
-            }
-        } else {
-            lambda *= 10.0;
-            if lambda > 1e12 {
-                converged = true;
-                break;
-            }
+        }
+        if done {
+            converged = true;
+            break;
         }
     }
     let j = jacobian(p);
@@ -283,23 +276,16 @@ fn one_parameter_fit(
         let trial = k + step;
         let tr = residuals(trial);
         let tc = cost(&tr);
-        if tc.is_finite() && tc <= c {
-            let small = step.abs() <= 1e-12 * k.abs().max(1e-12);
-            let gain = c - tc;
+        let small = step.abs() <= 1e-12 * k.abs().max(1e-12);
+        let (accepted, done) = judge_step(c, tc, small, &mut lambda);
+        if accepted {
             k = trial;
             r = tr;
             c = tc;
-            lambda = (lambda * 0.3).max(1e-12);
-            if small || gain <= 1e-15 * c.max(1e-300) {
-                converged = true;
-                break;
-            }
-        } else {
-            lambda *= 10.0;
-            if lambda > 1e12 {
-                converged = true;
-                break;
-            }
+        }
+        if done {
+            converged = true;
+            break;
         }
     }
     let a: f64 = slope(k).iter().map(|v| v * v).sum();
@@ -377,6 +363,20 @@ pub fn fit_all(
     let growth = fit_growth(model, n_r, n_g, s);
     let accretion = fit_accretion(model, n_r, n_plus, s);
     [growth, erosion, accretion]
+}
+
+/// One Levenberg-Marquardt decision on a trial step of cost `tc` from cost
+/// `c`: accept it (and relax the damping `lambda`) if the cost did not rise,
+/// else stiffen `lambda`. Returns (accepted, done): done when an accepted step
+/// was tiny (`small`) or gained almost nothing, or when `lambda` ran away.
+fn judge_step(c: f64, tc: f64, small: bool, lambda: &mut f64) -> (bool, bool) {
+    if tc.is_finite() && tc <= c {
+        *lambda = (*lambda * 0.3).max(1e-12);
+        (true, small || c - tc <= 1e-15 * tc.max(1e-300))
+    } else {
+        *lambda *= 10.0;
+        (false, *lambda > 1e12)
+    }
 }
 
 #[cfg(test)]
