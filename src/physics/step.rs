@@ -324,11 +324,10 @@ impl Engine {
             report.rebuilt = true;
         }
         report.times.neighbours = lap(&mut clock);
-        report.contacts = self.pair_forces(state);
+        (report.contacts, report.bridges_changed) = self.pair_forces(state);
         report.times.pair_forces = lap(&mut clock);
         let exceeded = self.stability_sums(state);
         report.times.walls_and_sums = lap(&mut clock);
-        report.bridges_changed = self.bridges_changed(state);
         report.guard_acted = exceeded;
         (report.scaled, report.min_scale) = self.guard_and_commit(state, exceeded);
         report.times.rescale_and_commit = lap(&mut clock);
@@ -503,8 +502,10 @@ impl Engine {
 
     /// Pass 3: every candidate pair's force with unscaled coefficients, each
     /// into its own slot, with its next history and stability share; returns
-    /// the number of interacting (touching or bridged) pairs.
-    fn pair_forces(&mut self, state: &State) -> u64 {
+    /// the number of interacting (touching or bridged) pairs and whether any
+    /// bridge formed or broke (before pass 5 commits; a sum and an `or`, so
+    /// independent of how the pairs are split among threads).
+    fn pair_forces(&mut self, state: &State) -> (u64, bool) {
         let model = &self.model;
         let treatment = self.damping_treatment;
         let p = &state.particles;
@@ -527,9 +528,9 @@ impl Engine {
                 *force = r.force;
                 *next = r.history();
                 *share = r.share;
-                u64::from(r.share > 0.0)
+                (u64::from(r.share > 0.0), next.bridge != hist.bridge)
             })
-            .sum()
+            .reduce(|| (0, false), |a, b| (a.0 + b.0, a.1 || b.1))
     }
 
     /// Pass 4: the stability sums s_i of the particles at risk (facet
@@ -567,18 +568,6 @@ impl Engine {
                 *s > damping::STABILITY_LIMIT
             })
             .reduce(|| false, |a, b| a || b)
-    }
-
-    /// Whether any bridge formed or broke in pass 3 (before pass 5 commits).
-    fn bridges_changed(&self, state: &State) -> bool {
-        self.model.wet.is_some()
-            && self
-                .work
-                .pair_next
-                .par_iter()
-                .with_min_len(4 * MIN_TASK)
-                .zip(state.contacts.history.par_iter())
-                .any(|(next, before)| next.bridge != before.bridge)
     }
 
     /// Pass 5: where a stability sum exceeds its limit, the pair is
