@@ -101,6 +101,42 @@ fn run_and_analyze_write_every_promised_file() {
     for key in ["growth_eq16", "erosion_eq17", "accretion_eq18", "model"] {
         assert!(fit.get(key).is_some(), "fit.json lacks {key}");
     }
+    // The sampling scan: one row per interval of the ladder that fits in a
+    // rotation, the raw count first; --resample is refused with per-event points.
+    let o = drum(&["analyze", out.to_str().unwrap(), "--sampling-scan"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let scan = std::fs::read_to_string(out.join("sampling.csv")).unwrap();
+    let rows: Vec<&str> = scan.lines().collect();
+    assert!(rows[0].starts_with("samples_per_rotation,interval_steps,n_plus,n_minus"));
+    assert!(rows[1].starts_with("0,1,"), "{}", rows[1]);
+    assert_eq!(
+        rows.len(),
+        1 + drum::analysis::sampling::SCAN_SAMPLES_PER_ROTATION.len()
+    );
+    let o = Command::new(env!("CARGO_BIN_EXE_drum"))
+        .args([
+            "analyze",
+            out.to_str().unwrap(),
+            "--resample",
+            "100",
+            "--points",
+            "events",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--resample"));
+    let fit: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).unwrap()).unwrap();
+    let o = drum(&["analyze", out.to_str().unwrap(), "--resample", "100"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let resampled: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).unwrap()).unwrap();
+    assert!(resampled["data"]
+        .as_str()
+        .unwrap()
+        .contains("sampled 100 times per rotation"));
+    assert_ne!(fit["data"], resampled["data"]);
 
     // drum render: the last frame by default, the nearest frame to a rotation,
     // every frame and a GIF with --all; a PNG with the drum, a missing

@@ -147,7 +147,18 @@ fn quick_wet(
     threads: usize,
     rotations: f64,
 ) -> (Simulation, Vec<drum::scenario::run::RotationRow>) {
+    quick_wet_sampled(count, threads, rotations, 0)
+}
+
+/// `quick_wet` with granule membership sampled `samples` times per rotation (0: raw).
+fn quick_wet_sampled(
+    count: u64,
+    threads: usize,
+    rotations: f64,
+    samples: u64,
+) -> (Simulation, Vec<drum::scenario::run::RotationRow>) {
     let mut c = config::preset("quick").unwrap();
+    c.run.granule_samples_per_rotation = samples;
     c.particles.count = count;
     c.wetting.as_mut().unwrap().after_rotations = 0.2;
     c.wetting.as_mut().unwrap().seed_granule = 40;
@@ -187,6 +198,36 @@ fn granule_balance_holds_and_events_replay_to_the_summary() {
     // Every granule member is wet.
     let p = &sim.state.particles;
     assert!((0..p.len()).all(|i| !p.granule[i] || p.wet[i]));
+}
+
+/// Membership rebuilt from the raw event log at an interval
+/// (`drum analyze --resample`, `analysis::sampling`) counts what a run that
+/// sampled at that interval in flight counted, and the physics is the same.
+#[test]
+fn resampling_the_raw_events_equals_sampling_in_flight() {
+    let (raw, _) = quick_wet_sampled(500, 2, 1.2, 0);
+    let w = raw.state.wetting.expect("wetted");
+    for samples in [100, 20, 5] {
+        let (sampled, _) = quick_wet_sampled(500, 2, 1.2, samples);
+        let interval = sampled.params().granule_interval_steps;
+        assert!(interval > 1);
+        let ws = sampled.state.wetting.expect("wetted");
+        // The whole run after wetting as one "rotation": its last sample is the
+        // last one the in-flight run took.
+        let span = (raw.state.step - w.step) as f64;
+        let r = drum::analysis::sampling::resample(&raw.events, w.step, span, interval, 1);
+        assert_eq!(
+            (r.n_plus[0], r.n_minus[0]),
+            (ws.n_plus, ws.n_minus),
+            "{samples} samples per rotation ({interval} steps)"
+        );
+        if samples == 5 {
+            assert!(
+                ws.n_plus < w.n_plus,
+                "sampling every {interval} steps merged no excursion"
+            );
+        }
+    }
 }
 
 #[test]

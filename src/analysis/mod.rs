@@ -5,6 +5,7 @@ pub mod figure;
 pub mod fit;
 pub mod plot;
 pub mod render;
+pub mod sampling;
 
 use crate::granule::{EventKind, GranuleEvent};
 use crate::scenario::run::RotationRow;
@@ -58,6 +59,10 @@ pub enum Points {
     Rotations,
     /// One after every accretion or erosion (events.csv).
     Events,
+    /// One per rotation, with membership rebuilt from events.csv as if sampled
+    /// this many times per rotation (`sampling`; the run must have counted
+    /// raw, `run.granule_samples_per_rotation = 0`).
+    Resampled(u64),
 }
 
 /// Reads the granule columns of `summary.csv` (typed rows, `io::summary`).
@@ -143,6 +148,146 @@ pub fn read_events(path: &Path, model: &Model, summary: &Series) -> Result<Serie
     Ok(series)
 }
 
+/// A run's clock, for rebuilding sampled membership: steps per rotation (from
+/// its `config.toml`), the wetting step, the whole rotations after wetting in
+/// its summary, and the sampling it counted with.
+pub struct RunClock {
+    pub steps_per_rotation: f64,
+    pub wet_step: u64,
+    pub rotations: u64,
+    pub samples_per_rotation: u64,
+}
+
+pub fn run_clock(run_dir: &Path) -> Result<RunClock, String> {
+    let config =
+        crate::config::load_file(&run_dir.join("config.toml")).map_err(|e| e.to_string())?;
+    let params = crate::config::resolve(&config).map_err(|e| e.to_string())?;
+    let spr = params.steps_per_rotation;
+    let path = run_dir.join("summary.csv");
+    let rows: Vec<RotationRow> = crate::io::summary::read_csv(&path)?;
+    let wet = rows
+        .iter()
+        .find(|r| r.rotation_since_wetting > 0.0)
+        .ok_or_else(|| format!("{}: no rows after wetting", path.display()))?;
+    let last = rows.last().map_or(0.0, |r| r.rotation_since_wetting);
+    Ok(RunClock {
+        steps_per_rotation: spr,
+        wet_step: wet.step - (wet.rotation_since_wetting * spr).round() as u64,
+        rotations: (last + 1e-3).floor() as u64,
+        samples_per_rotation: config.run.granule_samples_per_rotation,
+    })
+}
+
+/// The per-rotation series with membership sampled `samples_per_rotation`
+/// times per rotation, rebuilt from the raw `events.csv` (`sampling`).
+pub fn read_resampled(
+    run_dir: &Path,
+    model: &Model,
+    samples_per_rotation: u64,
+) -> Result<Series, String> {
+    let clock = run_clock(run_dir)?;
+    if clock.samples_per_rotation != 0 {
+        return Err(format!(
+            "{}: counted with run.granule_samples_per_rotation = {}; rebuilding another sampling needs the raw count (0)",
+            run_dir.display(),
+            clock.samples_per_rotation
+        ));
+    }
+    let events: Vec<GranuleEvent> = crate::io::summary::read_csv(&run_dir.join("events.csv"))?;
+    let interval = sampling::interval_for(samples_per_rotation, clock.steps_per_rotation);
+    let r = sampling::resample(
+        &events,
+        clock.wet_step,
+        clock.steps_per_rotation,
+        interval,
+        clock.rotations,
+    );
+    let mut s = Series {
+        n_r: vec![0.0],
+        n_g: vec![model.n_g0],
+        n_plus: vec![0.0],
+        n_minus: vec![0.0],
+    };
+    for (k, (&plus, &minus)) in r.n_plus.iter().zip(&r.n_minus).enumerate() {
+        s.n_r.push((k + 1) as f64);
+        s.n_g.push(model.n_g0 + plus as f64 - minus as f64);
+        s.n_plus.push(plus as f64);
+        s.n_minus.push(minus as f64);
+    }
+    Ok(s)
+}
+
+/// One row of `sampling.csv` (`drum analyze --sampling-scan`): the counts and
+/// the paper's fits with membership sampled this often.
+#[derive(Debug, Serialize)]
+pub struct SamplingRow {
+    /// 0: every step (the raw count).
+    pub samples_per_rotation: u64,
+    pub interval_steps: u64,
+    pub n_plus: f64,
+    pub n_minus: f64,
+    pub k_plus: f64,
+    pub k_plus_std_error: f64,
+    pub k_minus: f64,
+    pub k_minus_std_error: f64,
+}
+
+/// N+, N-, k+ and k- at every sampling of the ladder
+/// `sampling::SCAN_SAMPLES_PER_ROTATION`, written to `sampling.csv`.
+pub fn sampling_scan(
+    run_dir: &Path,
+    erosion_window: Option<(f64, f64)>,
+) -> Result<Vec<SamplingRow>, String> {
+    let (model, _) = read_summary(&run_dir.join("summary.csv"))?;
+    let clock = run_clock(run_dir)?;
+    let mut rows = Vec::new();
+    for &samples in &sampling::SCAN_SAMPLES_PER_ROTATION {
+        let interval = sampling::interval_for(samples, clock.steps_per_rotation);
+        if samples as f64 > clock.steps_per_rotation {
+            continue;
+        }
+        let s = read_resampled(run_dir, &model, samples)?;
+        let [_, erosion, accretion] = fit::fit_paper(
+            &model,
+            &s.n_r,
+            &s.n_g,
+            &s.n_plus,
+            &s.n_minus,
+            erosion_window,
+        );
+        let last = s.n_r.len() - 1;
+        rows.push(SamplingRow {
+            samples_per_rotation: samples,
+            interval_steps: interval,
+            n_plus: s.n_plus[last],
+            n_minus: s.n_minus[last],
+            k_plus: accretion.k_plus.unwrap_or(f64::NAN),
+            k_plus_std_error: accretion.k_plus_std_error.unwrap_or(f64::NAN),
+            k_minus: erosion.k_minus,
+            k_minus_std_error: erosion.k_minus_std_error,
+        });
+    }
+    let mut text = String::from(
+        "samples_per_rotation,interval_steps,n_plus,n_minus,k_plus,k_plus_std_error,k_minus,k_minus_std_error\n",
+    );
+    for r in &rows {
+        text.push_str(&format!(
+            "{},{},{},{},{},{},{},{}\n",
+            r.samples_per_rotation,
+            r.interval_steps,
+            r.n_plus,
+            r.n_minus,
+            r.k_plus,
+            r.k_plus_std_error,
+            r.k_minus,
+            r.k_minus_std_error
+        ));
+    }
+    crate::io::write_atomic(&run_dir.join("sampling.csv"), text.as_bytes())
+        .map_err(|e| format!("cannot write sampling.csv: {e}"))?;
+    Ok(rows)
+}
+
 pub fn analyze(
     run_dir: &Path,
     points: Points,
@@ -153,6 +298,7 @@ pub fn analyze(
     let s = match points {
         Points::Events => read_events(&events, &model, &summary)?,
         Points::Rotations => summary,
+        Points::Resampled(samples) => read_resampled(run_dir, &model, samples)?,
     };
     let [growth, erosion, accretion] = fit::fit_paper(
         &model,
@@ -180,10 +326,13 @@ pub fn analyze(
         erosion_window,
         asymptotic_granule_size: asymptote,
         data: match points {
-            Points::Events => "events.csv",
-            Points::Rotations => "summary.csv",
-        }
-        .to_string(),
+            Points::Events => "events.csv".to_string(),
+            Points::Rotations => "summary.csv".to_string(),
+            Points::Resampled(0) => "events.csv, one point per rotation, membership every step (raw)".to_string(),
+            Points::Resampled(n) => {
+                format!("events.csv, one point per rotation, membership rebuilt as sampled {n} times per rotation")
+            }
+        },
     };
     let json = serde_json::to_string_pretty(&analysis).map_err(|e| e.to_string())?;
     crate::io::write_atomic(&run_dir.join("fit.json"), json.as_bytes())

@@ -14,10 +14,28 @@ pub struct AnalyzeArgs {
     /// Fit eq. (17) only over N_r in A:B (rotations since wetting), e.g. 0:20.
     #[arg(long)]
     pub erosion_window: Option<String>,
+    /// Fit per-rotation points with granule membership rebuilt from the raw
+    /// events.csv as if sampled N times per rotation (0: every step). Needs a
+    /// run counted raw (`run.granule_samples_per_rotation = 0`).
+    #[arg(long, value_name = "N")]
+    pub resample: Option<u64>,
+    /// Print and write sampling.csv: N+, N-, k+ and k- with membership rebuilt
+    /// at every step and at 10000, 3000, ..., 1 samples per rotation.
+    #[arg(long)]
+    pub sampling_scan: bool,
 }
 
 pub fn run(args: AnalyzeArgs) -> Result<(), Failure> {
     let points = match args.points.as_str() {
+        "rotations" if args.resample.is_some() => {
+            crate::analysis::Points::Resampled(args.resample.unwrap_or(0))
+        }
+        "events" if args.resample.is_some() => return Err(Failure {
+            message:
+                "`--resample` fits one point per rotation; it cannot be used with `--points events`"
+                    .into(),
+            code: 2,
+        }),
         "rotations" => crate::analysis::Points::Rotations,
         "events" => crate::analysis::Points::Events,
         other => {
@@ -46,6 +64,31 @@ pub fn run(args: AnalyzeArgs) -> Result<(), Failure> {
             Some((a, b))
         }
     };
+    if args.sampling_scan {
+        let rows =
+            crate::analysis::sampling_scan(&args.run_dir, window).map_err(Failure::runtime)?;
+        println!(
+            "samples/rotation  interval (steps)     N+     N-   k+ (eq. 18)          k- (eq. 17)"
+        );
+        for r in &rows {
+            let label = if r.samples_per_rotation == 0 {
+                "every step".to_string()
+            } else {
+                r.samples_per_rotation.to_string()
+            };
+            println!(
+                "{label:>16}  {:>16} {:>6} {:>6}   {:>8.3} +- {:<7.3}  {:>8.3} +- {:<7.3}",
+                r.interval_steps,
+                r.n_plus,
+                r.n_minus,
+                r.k_plus,
+                r.k_plus_std_error,
+                r.k_minus,
+                r.k_minus_std_error
+            );
+        }
+        println!("wrote {}/sampling.csv", args.run_dir.display());
+    }
     let a = crate::analysis::analyze(&args.run_dir, points, window).map_err(Failure::runtime)?;
     let show = |f: &crate::analysis::fit::FitResult| {
         let kp = match (f.k_plus, f.k_plus_std_error) {
