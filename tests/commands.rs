@@ -276,3 +276,67 @@ fn bench_reports_speed_and_phases() {
         .expect("a final speed line");
     assert!(last.parse::<f64>().unwrap() > 0.0);
 }
+
+/// `drum bench --from CKPT` times a checkpointed state (a wetted run's, for
+/// the paper-scale figures) instead of pouring a new drum; it refuses to be
+/// combined with a configuration.
+#[test]
+fn bench_times_from_a_checkpoint() {
+    let dir = Scratch::new("cmd", "bench-from");
+    let cfg = small(&dir, "small.toml", |c| c.run.rotations = 1.0);
+    let out = dir.join("run");
+    drum(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--checkpoint-every",
+        "1rot",
+    ]);
+    let ckpt = out.join("checkpoints/rot_0001.h5");
+    assert!(ckpt.is_file());
+    let json = dir.join("bench.json");
+    let o = Command::new(env!("CARGO_BIN_EXE_drum"))
+        .args([
+            "bench",
+            "--from",
+            ckpt.to_str().unwrap(),
+            "--threads",
+            "1",
+            "--steps",
+            "50",
+        ])
+        .args(["--json", json.to_str().unwrap()])
+        .env("XDG_CACHE_HOME", dir.join("cache"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("timing from") && text.contains("wetted"),
+        "{text}"
+    );
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert!(doc["from_checkpoint"]
+        .as_str()
+        .unwrap()
+        .ends_with("rot_0001.h5"));
+    assert!(doc["warm_rotations"].is_null());
+    let o = Command::new(env!("CARGO_BIN_EXE_drum"))
+        .args([
+            "bench",
+            "--from",
+            ckpt.to_str().unwrap(),
+            "--preset",
+            "quick",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}

@@ -30,16 +30,13 @@ pub struct BenchArgs {
     /// Also write the figures and per-phase times as JSON to FILE.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
+    /// Time from this checkpoint (its configuration and state, e.g. a wetted
+    /// `paper` run) instead of pouring, settling and warming a new drum.
+    #[arg(long, value_name = "CKPT", conflicts_with_all = ["config", "preset", "set", "warm_rotations"])]
+    pub from: Option<PathBuf>,
 }
 
 pub fn run(args: BenchArgs) -> Result<(), Failure> {
-    let config = super::ConfigSource {
-        config: args.config.clone(),
-        preset: args.preset.clone(),
-        set: args.set.clone(),
-    }
-    .load("bench-liggghts")?;
-    let params = resolve(&config)?;
     let threads = if args.threads.is_empty() {
         vec![std::thread::available_parallelism().map_or(1, |n| n.get())]
     } else {
@@ -63,21 +60,51 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
         .into());
     }
     let warm_pool = thread_pool(threads.iter().copied().max())?;
-    println!("{}", crate::simulation::describe(&params));
-    let n = params.n_particles();
-    let mut sim = warm_pool
-        .install(|| -> Result<Simulation, crate::scenario::run::RunError> {
-            let mut sim = Simulation::new(params.clone(), config.seed)?;
-            let settle = sim.settle(|_| {})?;
+    let (config, params, mut sim) = match &args.from {
+        Some(path) => {
+            let ckpt = crate::io::checkpoint::read(path).map_err(Failure::runtime)?;
+            let run = crate::simulation::Run::prepare(crate::simulation::Plan::resume(ckpt))
+                .map_err(Failure::from)?;
+            println!("{}", crate::simulation::describe(&run.params));
             println!(
-                "settled in {} steps; warming {} rotations",
-                settle.steps, args.warm_rotations
+                "timing from {} (step {}, rotation {:.3}{})",
+                path.display(),
+                run.sim.state.step,
+                run.sim.state.rotations(run.params.steps_per_rotation),
+                if run.sim.state.wetting.is_some() {
+                    ", wetted"
+                } else {
+                    ""
+                }
             );
-            sim.spin_up();
-            sim.rotate(args.warm_rotations, |_, _| Ok(()), |_| {}, |_| {})?;
-            Ok(sim)
-        })
-        .map_err(|e| Failure::runtime(e.0))?;
+            (run.config, run.params, run.sim)
+        }
+        None => {
+            let config = super::ConfigSource {
+                config: args.config.clone(),
+                preset: args.preset.clone(),
+                set: args.set.clone(),
+            }
+            .load("bench-liggghts")?;
+            let params = resolve(&config)?;
+            println!("{}", crate::simulation::describe(&params));
+            let sim = warm_pool
+                .install(|| -> Result<Simulation, crate::scenario::run::RunError> {
+                    let mut sim = Simulation::new(params.clone(), config.seed)?;
+                    let settle = sim.settle(|_| {})?;
+                    println!(
+                        "settled in {} steps; warming {} rotations",
+                        settle.steps, args.warm_rotations
+                    );
+                    sim.spin_up();
+                    sim.rotate(args.warm_rotations, |_, _| Ok(()), |_| {}, |_| {})?;
+                    Ok(sim)
+                })
+                .map_err(|e| Failure::runtime(e.0))?;
+            (config, params, sim)
+        }
+    };
+    let n = params.n_particles();
     let mut last = 0.0;
     let mut measured: Vec<(usize, f64)> = Vec::new();
     let mut results: Vec<serde_json::Value> = Vec::new();
@@ -159,7 +186,8 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
             "deck": config.name,
             "particles": n,
             "steps": args.steps,
-            "warm_rotations": args.warm_rotations,
+            "warm_rotations": if args.from.is_some() { serde_json::Value::Null } else { args.warm_rotations.into() },
+            "from_checkpoint": args.from.as_ref().map(|p| p.display().to_string()),
             "dt_s": params.dt,
             "cores_available": std::thread::available_parallelism().map_or(1, |c| c.get()),
             "peak_resident_bytes": peak,
