@@ -63,8 +63,10 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
     let (config, params, mut sim) = match &args.from {
         Some(path) => {
             let ckpt = crate::io::checkpoint::read(path).map_err(Failure::runtime)?;
-            let run = crate::simulation::Run::prepare(crate::simulation::Plan::resume(ckpt))
-                .map_err(Failure::from)?;
+            // Where the run would end does not matter: bench times its own steps.
+            let mut plan = crate::simulation::Plan::resume(ckpt);
+            plan.stop = crate::simulation::Stop::MoreRotations(1.0);
+            let run = crate::simulation::Run::prepare(plan).map_err(Failure::from)?;
             println!("{}", crate::simulation::describe(&run.params));
             println!(
                 "timing from {} (step {}, rotation {:.3}{})",
