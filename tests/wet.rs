@@ -230,6 +230,33 @@ fn resampling_the_raw_events_equals_sampling_in_flight() {
     }
 }
 
+/// The Verlet skin only decides when the neighbour list is rebuilt, and the
+/// forces do not depend on that (`physics/neighbours.rs`): runs with three
+/// skins rebuild at different steps and end with the same bits.
+#[test]
+fn the_skin_changes_when_the_list_is_rebuilt_and_no_bit_of_the_state() {
+    let run = |skin: f64| {
+        let mut c = config::preset("quick").unwrap();
+        c.particles.count = 300;
+        c.run.skin_per_d_min = skin;
+        let w = c.wetting.as_mut().unwrap();
+        w.after_rotations = 0.2;
+        w.seed_granule = 40;
+        w.free_wet = 60;
+        let (sim, _) = common::pour_and_rotate(resolve(&c).unwrap(), c.seed, 2, 0.5);
+        (state_blake3(&sim.state), sim.engine.neighbours.builds)
+    };
+    let (a, builds_a) = run(0.1);
+    let (b, builds_b) = run(0.25);
+    let (c, builds_c) = run(0.6);
+    assert!(
+        builds_a > builds_b && builds_b > builds_c,
+        "{builds_a} {builds_b} {builds_c}"
+    );
+    assert_eq!(a, b);
+    assert_eq!(b, c);
+}
+
 #[test]
 fn wet_runs_are_identical_on_one_and_two_threads() {
     let (a, rows_a) = quick_wet(300, 1, 0.5);
