@@ -7,17 +7,28 @@ use common::Scratch;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+/// `common::drum` that must succeed.
 fn drum(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_drum"))
-        .args(args)
-        .output()
-        .expect("drum runs");
+    let out = common::drum(args);
     assert!(
         out.status.success(),
         "drum {args:?}: {}",
         String::from_utf8_lossy(&out.stderr)
     );
     out
+}
+
+/// `drum bench ARGS` that must succeed, with the speed file in the scratch
+/// directory `dir` rather than the user's cache.
+fn bench_in(dir: &Path, args: &[&str]) -> Output {
+    let o = Command::new(env!("CARGO_BIN_EXE_drum"))
+        .arg("bench")
+        .args(args)
+        .env("XDG_CACHE_HOME", dir.join("cache"))
+        .output()
+        .expect("drum runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    o
 }
 
 fn small(dir: &Path, file: &str, edit: impl FnOnce(&mut drum::config::Config)) -> PathBuf {
@@ -113,17 +124,14 @@ fn run_and_analyze_write_every_promised_file() {
         rows.len(),
         1 + drum::analysis::sampling::SCAN_SAMPLES_PER_ROTATION.len()
     );
-    let o = Command::new(env!("CARGO_BIN_EXE_drum"))
-        .args([
-            "analyze",
-            out.to_str().unwrap(),
-            "--resample",
-            "100",
-            "--points",
-            "events",
-        ])
-        .output()
-        .unwrap();
+    let o = common::drum(&[
+        "analyze",
+        out.to_str().unwrap(),
+        "--resample",
+        "100",
+        "--points",
+        "events",
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--resample"));
     let fit: serde_json::Value =
@@ -136,6 +144,23 @@ fn run_and_analyze_write_every_promised_file() {
         .as_str()
         .unwrap()
         .contains("sampled 100 times per rotation"));
+    // A run counted with sampled membership cannot be resampled: the same
+    // files with `run.granule_samples_per_rotation = 100` in config.toml.
+    let sampled = dir.join("sampled");
+    std::fs::create_dir(&sampled).unwrap();
+    for f in ["summary.csv", "events.csv"] {
+        std::fs::copy(out.join(f), sampled.join(f)).unwrap();
+    }
+    let mut c = drum::config::load_file(&out.join("config.toml")).unwrap();
+    c.run.granule_samples_per_rotation = 100;
+    std::fs::write(sampled.join("config.toml"), toml::to_string(&c).unwrap()).unwrap();
+    let o = common::drum(&["analyze", sampled.to_str().unwrap(), "--sampling-scan"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("granule_samples_per_rotation = 100"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     assert_ne!(fit["data"], resampled["data"]);
 
     // drum render: the last frame by default, the nearest frame to a rotation,
@@ -175,10 +200,7 @@ fn run_and_analyze_write_every_promised_file() {
         png.starts_with(b"\x89PNG") && png.len() > 5000,
         "an empty picture"
     );
-    let o = Command::new(env!("CARGO_BIN_EXE_drum"))
-        .args(["render", dir.join("nowhere").to_str().unwrap()])
-        .output()
-        .unwrap();
+    let o = common::drum(&["render", dir.join("nowhere").to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no trajectory file"));
 }
@@ -238,10 +260,9 @@ fn bench_reports_speed_and_phases() {
     let dir = Scratch::new("cmd", "bench");
     let cfg = small(&dir, "small.toml", |c| c.wetting = None);
     let json = dir.join("bench.json");
-    // The speed file goes to the scratch directory, not the user's cache.
-    let o = Command::new(env!("CARGO_BIN_EXE_drum"))
-        .args([
-            "bench",
+    let o = bench_in(
+        &dir,
+        &[
             "--config",
             cfg.to_str().unwrap(),
             "--threads",
@@ -252,11 +273,8 @@ fn bench_reports_speed_and_phases() {
             "0.02",
             "--json",
             json.to_str().unwrap(),
-        ])
-        .env("XDG_CACHE_HOME", dir.join("cache"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        ],
+    );
     let doc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let results = doc["results"].as_array().unwrap();
@@ -296,21 +314,19 @@ fn bench_times_from_a_checkpoint() {
     let ckpt = out.join("checkpoints/rot_0001.h5");
     assert!(ckpt.is_file());
     let json = dir.join("bench.json");
-    let o = Command::new(env!("CARGO_BIN_EXE_drum"))
-        .args([
-            "bench",
+    let o = bench_in(
+        &dir,
+        &[
             "--from",
             ckpt.to_str().unwrap(),
             "--threads",
             "1",
             "--steps",
             "50",
-        ])
-        .args(["--json", json.to_str().unwrap()])
-        .env("XDG_CACHE_HOME", dir.join("cache"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            "--json",
+            json.to_str().unwrap(),
+        ],
+    );
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
         text.contains("timing from") && text.contains("wetted"),
@@ -323,16 +339,13 @@ fn bench_times_from_a_checkpoint() {
         .unwrap()
         .ends_with("rot_0001.h5"));
     assert!(doc["warm_rotations"].is_null());
-    let o = Command::new(env!("CARGO_BIN_EXE_drum"))
-        .args([
-            "bench",
-            "--from",
-            ckpt.to_str().unwrap(),
-            "--preset",
-            "quick",
-        ])
-        .output()
-        .unwrap();
+    let o = common::drum(&[
+        "bench",
+        "--from",
+        ckpt.to_str().unwrap(),
+        "--preset",
+        "quick",
+    ]);
     assert_eq!(
         o.status.code(),
         Some(2),

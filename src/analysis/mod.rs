@@ -178,13 +178,15 @@ pub fn run_clock(run_dir: &Path) -> Result<RunClock, String> {
     })
 }
 
-/// The per-rotation series with membership sampled `samples_per_rotation`
-/// times per rotation, rebuilt from the raw `events.csv` (`sampling`).
-pub fn read_resampled(
-    run_dir: &Path,
-    model: &Model,
-    samples_per_rotation: u64,
-) -> Result<Series, String> {
+/// A raw run's clock and event log, the inputs of every resampling.
+pub struct RawEvents {
+    pub clock: RunClock,
+    pub events: Vec<GranuleEvent>,
+}
+
+/// Reads a run's clock and `events.csv`, refusing a run that counted sampled
+/// membership (only the raw count can be resampled).
+pub fn read_raw_events(run_dir: &Path) -> Result<RawEvents, String> {
     let clock = run_clock(run_dir)?;
     if clock.samples_per_rotation != 0 {
         return Err(format!(
@@ -193,15 +195,32 @@ pub fn read_resampled(
             clock.samples_per_rotation
         ));
     }
-    let events: Vec<GranuleEvent> = crate::io::summary::read_csv(&run_dir.join("events.csv"))?;
-    let interval = sampling::interval_for(samples_per_rotation, clock.steps_per_rotation);
-    let r = sampling::resample(
-        &events,
-        clock.wet_step,
-        clock.steps_per_rotation,
-        interval,
-        clock.rotations,
-    );
+    let events = crate::io::summary::read_csv(&run_dir.join("events.csv"))?;
+    Ok(RawEvents { clock, events })
+}
+
+impl RawEvents {
+    /// N+ and N- per whole rotation with membership sampled
+    /// `samples_per_rotation` times per rotation (`sampling`).
+    pub fn resample(&self, samples_per_rotation: u64) -> sampling::Resampled {
+        let c = &self.clock;
+        let interval = crate::config::resolve::granule_interval_steps(
+            samples_per_rotation,
+            c.steps_per_rotation,
+        );
+        sampling::resample(
+            &self.events,
+            c.wet_step,
+            c.steps_per_rotation,
+            interval,
+            c.rotations,
+        )
+    }
+}
+
+/// The per-rotation series of a resampling: N_r = 0, 1, 2, ... with
+/// N_g = N_g0 + N+ - N-.
+fn resampled_series(model: &Model, r: &sampling::Resampled) -> Series {
     let mut s = Series {
         n_r: vec![0.0],
         n_g: vec![model.n_g0],
@@ -214,7 +233,7 @@ pub fn read_resampled(
         s.n_plus.push(plus as f64);
         s.n_minus.push(minus as f64);
     }
-    Ok(s)
+    s
 }
 
 /// One row of `sampling.csv` (`drum analyze --sampling-scan`): the counts and
@@ -224,29 +243,42 @@ pub struct SamplingRow {
     /// 0: every step (the raw count).
     pub samples_per_rotation: u64,
     pub interval_steps: u64,
-    pub n_plus: f64,
-    pub n_minus: f64,
+    pub n_plus: u64,
+    pub n_minus: u64,
     pub k_plus: f64,
     pub k_plus_std_error: f64,
     pub k_minus: f64,
     pub k_minus_std_error: f64,
 }
 
+/// Column names of `sampling.csv`, in order.
+const SAMPLING_COLUMNS: [&str; 8] = [
+    "samples_per_rotation",
+    "interval_steps",
+    "n_plus",
+    "n_minus",
+    "k_plus",
+    "k_plus_std_error",
+    "k_minus",
+    "k_minus_std_error",
+];
+
 /// N+, N-, k+ and k- at every sampling of the ladder
-/// `sampling::SCAN_SAMPLES_PER_ROTATION`, written to `sampling.csv`.
+/// `sampling::SCAN_SAMPLES_PER_ROTATION` that fits in a rotation, written to
+/// `sampling.csv`.
 pub fn sampling_scan(
     run_dir: &Path,
     erosion_window: Option<(f64, f64)>,
 ) -> Result<Vec<SamplingRow>, String> {
     let (model, _) = read_summary(&run_dir.join("summary.csv"))?;
-    let clock = run_clock(run_dir)?;
+    let raw = read_raw_events(run_dir)?;
     let mut rows = Vec::new();
     for &samples in &sampling::SCAN_SAMPLES_PER_ROTATION {
-        let interval = sampling::interval_for(samples, clock.steps_per_rotation);
-        if samples as f64 > clock.steps_per_rotation {
+        if samples as f64 > raw.clock.steps_per_rotation {
             continue;
         }
-        let s = read_resampled(run_dir, &model, samples)?;
+        let r = raw.resample(samples);
+        let s = resampled_series(&model, &r);
         let [_, erosion, accretion] = fit::fit_paper(
             &model,
             &s.n_r,
@@ -255,34 +287,18 @@ pub fn sampling_scan(
             &s.n_minus,
             erosion_window,
         );
-        let last = s.n_r.len() - 1;
         rows.push(SamplingRow {
             samples_per_rotation: samples,
-            interval_steps: interval,
-            n_plus: s.n_plus[last],
-            n_minus: s.n_minus[last],
+            interval_steps: r.interval_steps,
+            n_plus: r.n_plus.last().copied().unwrap_or(0),
+            n_minus: r.n_minus.last().copied().unwrap_or(0),
             k_plus: accretion.k_plus.unwrap_or(f64::NAN),
             k_plus_std_error: accretion.k_plus_std_error.unwrap_or(f64::NAN),
             k_minus: erosion.k_minus,
             k_minus_std_error: erosion.k_minus_std_error,
         });
     }
-    let mut text = String::from(
-        "samples_per_rotation,interval_steps,n_plus,n_minus,k_plus,k_plus_std_error,k_minus,k_minus_std_error\n",
-    );
-    for r in &rows {
-        text.push_str(&format!(
-            "{},{},{},{},{},{},{},{}\n",
-            r.samples_per_rotation,
-            r.interval_steps,
-            r.n_plus,
-            r.n_minus,
-            r.k_plus,
-            r.k_plus_std_error,
-            r.k_minus,
-            r.k_minus_std_error
-        ));
-    }
+    let text = crate::io::summary::to_csv(&rows, &SAMPLING_COLUMNS)?;
     crate::io::write_atomic(&run_dir.join("sampling.csv"), text.as_bytes())
         .map_err(|e| format!("cannot write sampling.csv: {e}"))?;
     Ok(rows)
@@ -298,7 +314,9 @@ pub fn analyze(
     let s = match points {
         Points::Events => read_events(&events, &model, &summary)?,
         Points::Rotations => summary,
-        Points::Resampled(samples) => read_resampled(run_dir, &model, samples)?,
+        Points::Resampled(samples) => {
+            resampled_series(&model, &read_raw_events(run_dir)?.resample(samples))
+        }
     };
     let [growth, erosion, accretion] = fit::fit_paper(
         &model,

@@ -91,16 +91,6 @@ pub fn resample(
 /// rotation (0: every step, the raw count).
 pub const SCAN_SAMPLES_PER_ROTATION: [u64; 10] = [0, 10000, 3000, 1000, 300, 100, 30, 10, 3, 1];
 
-/// The interval in steps for `samples` per rotation, as `config::resolve`
-/// computes `granule_interval_steps`.
-pub fn interval_for(samples_per_rotation: u64, steps_per_rotation: f64) -> u64 {
-    if samples_per_rotation == 0 {
-        1
-    } else {
-        ((steps_per_rotation / samples_per_rotation as f64).round() as u64).max(1)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -26,19 +26,18 @@ pub struct AnalyzeArgs {
 }
 
 pub fn run(args: AnalyzeArgs) -> Result<(), Failure> {
-    let points = match args.points.as_str() {
-        "rotations" if args.resample.is_some() => {
-            crate::analysis::Points::Resampled(args.resample.unwrap_or(0))
-        }
-        "events" if args.resample.is_some() => return Err(Failure {
+    use crate::analysis::Points;
+    let points = match (args.points.as_str(), args.resample) {
+        ("rotations", Some(n)) => Points::Resampled(n),
+        ("rotations", None) => Points::Rotations,
+        ("events", None) => Points::Events,
+        ("events", Some(_)) => return Err(Failure {
             message:
                 "`--resample` fits one point per rotation; it cannot be used with `--points events`"
                     .into(),
             code: 2,
         }),
-        "rotations" => crate::analysis::Points::Rotations,
-        "events" => crate::analysis::Points::Events,
-        other => {
+        (other, _) => {
             return Err(Failure {
                 message: format!("`--points`: value {other:?} is not `rotations` or `events`"),
                 code: 2,

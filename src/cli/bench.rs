@@ -59,7 +59,6 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
         )
         .into());
     }
-    let warm_pool = thread_pool(threads.iter().copied().max())?;
     let (config, params, mut sim) = match &args.from {
         Some(path) => {
             let ckpt = crate::io::checkpoint::read(path).map_err(Failure::runtime)?;
@@ -90,6 +89,7 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
             .load("bench-liggghts")?;
             let params = resolve(&config)?;
             println!("{}", crate::simulation::describe(&params));
+            let warm_pool = thread_pool(threads.iter().copied().max())?;
             let sim = warm_pool
                 .install(|| -> Result<Simulation, crate::scenario::run::RunError> {
                     let mut sim = Simulation::new(params.clone(), config.seed)?;

@@ -283,6 +283,17 @@ fn segment_area_fraction(s: f64) -> f64 {
     c.acos() - c * (1.0 - c * c).max(0.0).sqrt()
 }
 
+/// Steps between two granule membership samples for
+/// `run.granule_samples_per_rotation` = `samples` (0: every step) at
+/// `steps_per_rotation`; also what `drum analyze --resample` rebuilds.
+pub fn granule_interval_steps(samples: u64, steps_per_rotation: f64) -> u64 {
+    if samples == 0 {
+        1
+    } else {
+        ((steps_per_rotation / samples as f64).round() as u64).max(1)
+    }
+}
+
 pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
     if config.name.is_empty()
         || !config
@@ -769,11 +780,7 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
             ),
         ));
     }
-    let granule_interval_steps = if samples == 0 {
-        1
-    } else {
-        ((period / dt / samples as f64).round() as u64).max(1)
-    };
+    let granule_interval_steps = granule_interval_steps(samples, period / dt);
     // The most steps a run of this configuration can take (settling at its
     // longest, then the rotations): refused above MAX_RUN_STEPS, which no
     // machine finishes (10^11 steps of 5000 particles at 10^7 particle-steps
