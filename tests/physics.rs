@@ -300,3 +300,53 @@ fn clipped_restitution_mode_gives_the_target_at_the_walls() {
         }
     }
 }
+
+/// A 10 um particle pressed against three 10 um neighbours (x, y, z), at rest,
+/// with the paper's Table 1 law at dt = 2.5e-8 s. Each contact's springs add
+/// 0.05 to the centre's stability sum and its (saturated) dashpots 0.5, so
+/// the sum is 1.6 > 0.9 and the guard must act. `uniform` scales every
+/// coefficient by 0.9 / 1.6, the springs included: the static contact force
+/// drops to 0.56 k_n delta. `dashpots_first` takes the budget from the
+/// dashpots and leaves the force at k_n delta, bit for bit.
+#[test]
+fn dashpots_first_keeps_the_spring_force_where_uniform_softens_it() {
+    let force_ratio = |guard: config::schema::GuardMode| {
+        let mut c = config::preset("paper").unwrap();
+        c.particles.count = 500;
+        c.time.dt = Some(2.5e-8);
+        c.time.guard = guard;
+        let params = resolve(&c).unwrap();
+        let r = params.classes[0].radius;
+        let overlap = 1e-3 * r;
+        let at = |n: Vec3| Placed {
+            position: n * (2.0 * r - overlap),
+            velocity: Vec3::zeros(),
+            class: 0,
+        };
+        let placed = [
+            at(Vec3::zeros()),
+            at(Vec3::x()),
+            at(Vec3::y()),
+            at(Vec3::z()),
+        ];
+        let (mut engine, mut state) = build(params.clone(), &placed);
+        engine.gravity = Vec3::zeros();
+        refresh_forces(&mut engine, &mut state);
+        let k_n = match params.pairs[0].law {
+            PairLaw::Linear { k_n, .. } => k_n,
+            _ => unreachable!("the paper preset is linear"),
+        };
+        // At rest the dashpots give nothing: the force is the spring's alone.
+        let ratio = state.particles.force[1].x / (k_n * overlap);
+        let report = engine.step(&mut state);
+        (ratio, report)
+    };
+    let (uniform, u) = force_ratio(config::schema::GuardMode::Uniform);
+    let (first, f) = force_ratio(config::schema::GuardMode::DashpotsFirst);
+    assert!(u.scaled == 3 && f.scaled == 3, "{u:?} {f:?}");
+    assert!(uniform > 0.5 && uniform < 0.6, "uniform: {uniform}");
+    assert_eq!(u.min_spring_scale, u.min_scale);
+    assert!((first - 1.0).abs() < 1e-12, "dashpots_first: {first}");
+    assert_eq!((f.springs_scaled, f.min_spring_scale), (0, 1.0));
+    assert!(f.min_scale < 0.6, "the dashpots were not scaled: {f:?}");
+}

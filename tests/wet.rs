@@ -257,6 +257,35 @@ fn the_skin_changes_when_the_list_is_rebuilt_and_no_bit_of_the_state() {
     assert_eq!(b, c);
 }
 
+/// The `dashpots_first` guard (its spring shares, split sums and per-pair
+/// factors) keeps the determinism contract: the same bits on 1 and 2 threads,
+/// where the guard acts (the quick preset at 4x its time step, so that it does).
+#[test]
+fn the_dashpots_first_guard_gives_the_same_bits_on_one_and_two_threads() {
+    let run = |threads: usize| {
+        let mut c = config::preset("quick").unwrap();
+        c.particles.count = 300;
+        c.time.guard = config::schema::GuardMode::DashpotsFirst;
+        c.time.dt_per_collision_time *= 4.0;
+        let w = c.wetting.as_mut().unwrap();
+        w.after_rotations = 0.2;
+        w.seed_granule = 40;
+        w.free_wet = 60;
+        let (sim, rows) = common::pour_and_rotate(resolve(&c).unwrap(), c.seed, threads, 0.5);
+        (state_blake3(&sim.state), rows)
+    };
+    let (a, rows_a) = run(1);
+    let (b, rows_b) = run(2);
+    let last = rows_a.last().unwrap();
+    assert!(
+        last.guard_scaled_fraction > 0.0
+            && last.guard_springs_scaled_fraction < last.guard_scaled_fraction,
+        "the guard must act, on dashpots more often than on springs: {last:?}"
+    );
+    assert_eq!(a, b);
+    assert_eq!(rows_a, rows_b);
+}
+
 #[test]
 fn wet_runs_are_identical_on_one_and_two_threads() {
     let (a, rows_a) = quick_wet(300, 1, 0.5);

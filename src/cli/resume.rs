@@ -10,6 +10,7 @@
 
 use super::run::{execute_into, OutputArgs};
 use super::{thread_pool, Failure};
+use crate::config::schema::GuardMode;
 use crate::io::checkpoint;
 use crate::io::run_dir::{resumed_out as default_out, run_of};
 use crate::simulation::{Plan, Run, Stop};
@@ -29,6 +30,10 @@ pub struct ResumeArgs {
     /// are rescaled so that time is continuous; nothing else changes.
     #[arg(long)]
     pub dt: Option<f64>,
+    /// Continue with this stability guard, `uniform` or `dashpots_first`
+    /// (`time.guard`; convergence studies): like --dt, a numerical treatment
+    #[arg(long)]
+    pub guard: Option<String>,
     #[command(flatten)]
     pub output: OutputArgs,
 }
@@ -84,9 +89,20 @@ pub fn run(args: ResumeArgs) -> Result<(), Failure> {
             });
         }
     }
+    let new_guard = match args.guard.as_deref() {
+        None => None,
+        Some(name) => Some(GuardMode::from_name(name).ok_or_else(|| Failure {
+            message: format!(
+                "`--guard`: value {name:?} is not one of {}",
+                GuardMode::ALL.map(|g| format!("{:?}", g.name())).join(", ")
+            ),
+            code: 2,
+        })?),
+    };
     let plan = Plan {
         stop,
         new_dt: args.dt,
+        new_guard,
         interrupt: Some(super::run::interrupt_flag()?),
         checkpoint_every: args.output.cadence()?,
         ..Plan::resume(ckpt)

@@ -6,7 +6,7 @@
 //! nothing here depends on the engine.
 
 use super::error::{check_open_low, check_range, ConfigError};
-use super::schema::{BridgeVolume, CapillaryLaw, Config, ContactModel, DampingModel};
+use super::schema::{BridgeVolume, CapillaryLaw, Config, ContactModel, DampingModel, GuardMode};
 use serde::Serialize;
 use std::f64::consts::PI;
 
@@ -173,6 +173,10 @@ pub struct Params {
     pub mean_mass: f64,
     pub drum: DrumGeometryParams,
     pub dt: f64,
+    /// How the stability guard splits its budget (`time.guard`; the default
+    /// `uniform` is not printed).
+    #[serde(skip_serializing_if = "GuardMode::is_uniform")]
+    pub guard: GuardMode,
     /// Steps per drum rotation, period / dt (not an integer in general).
     pub steps_per_rotation: f64,
     /// `pairs[a * n_classes + b]`.
@@ -815,6 +819,7 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
             sized_from_fill,
         },
         dt,
+        guard: config.time.guard,
         steps_per_rotation: period / dt,
         pairs,
         walls,

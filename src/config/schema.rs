@@ -244,6 +244,29 @@ pub struct ContactConfig {
     pub restitution: Option<f64>,
 }
 
+/// How the guard shares the stability budget between springs and dashpots
+/// (`time.guard`; `physics::damping` applies it).
+///
+/// - `Uniform`: every coefficient of the contact by L / max(s_i, s_j); simple,
+///   but at d_min = 10 um it softens the springs whenever the (saturated)
+///   dashpots alone exceed the budget, which changes contact durations and
+///   restitution.
+/// - `DashpotsFirst`: the dashpots give way first. A saturated dashpot
+///   (c dt / m >> 1) relaxes the relative velocity within a step, faster than
+///   the step resolves; scaled to a share D' of the budget it still relaxes it
+///   by a fraction D' per step, so the springs, which set contact durations
+///   and restitution, are scaled only when their own share K_i exceeds what
+///   the dashpots leave: D' = min(D_i, max(L - K_i, L / 2)), K' = L - D'.
+///   The dashpots keep at least half the budget, so a contact never turns
+///   elastic to save its springs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GuardMode {
+    #[default]
+    Uniform,
+    DashpotsFirst,
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct TimeConfig {
@@ -252,6 +275,31 @@ pub struct TimeConfig {
     pub dt: Option<f64>,
     #[serde(default = "default_dt_fraction")]
     pub dt_per_collision_time: f64,
+    /// How the stability guard splits its budget between springs and
+    /// dashpots; written only when not the default, so that older
+    /// configurations (and their hashes) stay as they were.
+    #[serde(default, skip_serializing_if = "GuardMode::is_uniform")]
+    pub guard: GuardMode,
+}
+
+impl GuardMode {
+    pub const ALL: [GuardMode; 2] = [GuardMode::Uniform, GuardMode::DashpotsFirst];
+
+    pub fn is_uniform(&self) -> bool {
+        *self == GuardMode::Uniform
+    }
+
+    /// The name used in configuration files.
+    pub fn name(&self) -> &'static str {
+        match self {
+            GuardMode::Uniform => "uniform",
+            GuardMode::DashpotsFirst => "dashpots_first",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<GuardMode> {
+        GuardMode::ALL.into_iter().find(|g| g.name() == name)
+    }
 }
 
 impl Default for TimeConfig {
@@ -259,6 +307,7 @@ impl Default for TimeConfig {
         TimeConfig {
             dt: None,
             dt_per_collision_time: default_dt_fraction(),
+            guard: GuardMode::default(),
         }
     }
 }

@@ -204,6 +204,12 @@ pub fn write(path: &Path, ckpt: &Checkpoint) -> Result<(), String> {
         put_scalar(&g, "guard_contact_steps", ckpt.guard.contact_steps)?;
         put_scalar(&g, "guard_scaled_steps", ckpt.guard.scaled_steps)?;
         put_scalar(&g, "guard_min_scale", ckpt.guard.min_scale)?;
+        put_scalar(
+            &g,
+            "guard_springs_scaled_steps",
+            ckpt.guard.springs_scaled_steps,
+        )?;
+        put_scalar(&g, "guard_min_spring_scale", ckpt.guard.min_spring_scale)?;
         file.flush().map_err(h5err("flush"))?;
     }
     seal(&tmp)?;
@@ -432,11 +438,28 @@ pub fn read(path: &Path) -> Result<Checkpoint, String> {
         summary: table(&file, "writers/summary_csv", version)?,
         events: table(&file, "writers/events_csv", version)?,
         guard: match file.group("writers") {
-            Ok(g) if g.attr("guard_contact_steps").is_ok() => GuardTally {
-                contact_steps: get_scalar(&g, "guard_contact_steps")?,
-                scaled_steps: get_scalar(&g, "guard_scaled_steps")?,
-                min_scale: get_scalar(&g, "guard_min_scale")?,
-            },
+            Ok(g) if g.attr("guard_contact_steps").is_ok() => {
+                let scaled_steps = get_scalar(&g, "guard_scaled_steps")?;
+                let min_scale = get_scalar(&g, "guard_min_scale")?;
+                // Checkpoints written before the spring counts had only the
+                // `uniform` guard, which scales springs wherever it acts.
+                let springs = g.attr("guard_springs_scaled_steps").is_ok();
+                GuardTally {
+                    contact_steps: get_scalar(&g, "guard_contact_steps")?,
+                    scaled_steps,
+                    springs_scaled_steps: if springs {
+                        get_scalar(&g, "guard_springs_scaled_steps")?
+                    } else {
+                        scaled_steps
+                    },
+                    min_scale,
+                    min_spring_scale: if springs {
+                        get_scalar(&g, "guard_min_spring_scale")?
+                    } else {
+                        min_scale
+                    },
+                }
+            }
             _ => GuardTally::default(),
         },
         checkpoint_every: match file

@@ -13,7 +13,7 @@ use serde::Serialize;
 use std::path::Path;
 
 /// Version 3: full-precision floats (shortest round-trip), written by serde.
-pub const SUMMARY_SCHEMA_VERSION: u32 = 3;
+pub const SUMMARY_SCHEMA_VERSION: u32 = 4;
 /// Version 2: full-precision floats (shortest round-trip), written by serde.
 pub const EVENTS_SCHEMA_VERSION: u32 = 2;
 
@@ -47,7 +47,7 @@ pub fn read_csv<T: DeserializeOwned>(path: &Path) -> Result<Vec<T>, String> {
 }
 
 /// Column names of `summary.csv`, in order.
-pub const SUMMARY_COLUMNS: [&str; 20] = [
+pub const SUMMARY_COLUMNS: [&str; 22] = [
     "rotation",
     "rotation_since_wetting",
     "step",
@@ -67,6 +67,8 @@ pub const SUMMARY_COLUMNS: [&str; 20] = [
     "bridges_per_particle",
     "guard_scaled_fraction",
     "guard_min_scale",
+    "guard_springs_scaled_fraction",
+    "guard_min_spring_scale",
     "schema_version",
 ];
 
@@ -77,13 +79,19 @@ pub const SUMMARY_COLUMNS_NEW_IN_V3: [&str; 3] = [
     "guard_min_scale",
 ];
 
+/// Columns added in summary schema version 4.
+pub const SUMMARY_COLUMNS_NEW_IN_V4: [&str; 2] =
+    ["guard_springs_scaled_fraction", "guard_min_spring_scale"];
+
 /// The columns of summary schema version 2 (checkpoint schema 1): version
-/// 3's without the guard and bridge columns.
+/// 4's without the guard and bridge columns.
 pub fn summary_columns_v2() -> Vec<&'static str> {
     SUMMARY_COLUMNS
         .iter()
         .copied()
-        .filter(|c| !SUMMARY_COLUMNS_NEW_IN_V3.contains(c))
+        .filter(|c| {
+            !SUMMARY_COLUMNS_NEW_IN_V3.contains(c) && !SUMMARY_COLUMNS_NEW_IN_V4.contains(c)
+        })
         .collect()
 }
 
@@ -134,6 +142,8 @@ mod tests {
             bridges_per_particle: 1.25,
             guard_scaled_fraction: 0.5,
             guard_min_scale: 0.125,
+            guard_springs_scaled_fraction: 0.25,
+            guard_min_spring_scale: 0.5,
             schema_version: SUMMARY_SCHEMA_VERSION,
         };
         let text = summary_csv(std::slice::from_ref(&row)).unwrap();

@@ -38,7 +38,8 @@
 //!    a peer code has the law, a cross-code case.
 
 use super::damping::{
-    exact_decay_coefficient, stability_share, DampingTreatment, TANGENTIAL_MASS_FACTOR,
+    exact_decay_coefficient, spring_share, stability_share, DampingTreatment, GuardScale,
+    TANGENTIAL_MASS_FACTOR,
 };
 use super::laws::capillary_lambert::Lambert;
 use super::laws::capillary_richefeu::Richefeu;
@@ -271,6 +272,14 @@ impl ContactLaw {
         }
     }
 
+    /// The spring part of [`Self::max_share`] [kg] (infinite for Hertz-Mindlin).
+    pub fn max_spring_share(&self, dt: f64) -> f64 {
+        match (self.elastic, self.tangential) {
+            (Elastic::Hooke { k_n }, Tangential::Linear { k_t, .. }) => spring_share(k_n, k_t, dt),
+            _ => f64::INFINITY,
+        }
+    }
+
     /// The raw normal dashpot gamma_n at contact [N s/m] (for the report).
     pub fn gamma_n_at_contact(&self) -> Option<f64> {
         match self.damping {
@@ -438,6 +447,8 @@ pub struct ContactResult {
     pub bridge: bool,
     /// This contact's term of the stability sums, times the particle mass [kg].
     pub share: f64,
+    /// The spring part of `share` [kg] (`damping::spring_share`).
+    pub spring_share: f64,
 }
 
 impl ContactResult {
@@ -477,8 +488,8 @@ struct AppliedDamping {
 /// The normal slots of one contact point: elastic and damping while
 /// overlapping, and for a wet pair the capillary bridge (eqs. 4-7) and
 /// lubrication (eqs. 9-10) while the bridge lives. `before` is the history
-/// before this step; `scale` multiplies every spring and dashpot coefficient
-/// (the stability guard of `damping.rs`).
+/// before this step; `scale` multiplies the spring and the dashpot
+/// coefficients (the stability guard of `damping.rs`).
 #[inline(always)]
 pub fn normal_parts(
     law: &ContactLaw,
@@ -486,7 +497,7 @@ pub fn normal_parts(
     cp: &ContactPoint,
     before: PairHistory,
     dt: f64,
-    scale: f64,
+    scale: GuardScale,
     treatment: DampingTreatment,
 ) -> NormalParts {
     normal_parts_applied(law, wet, cp, before, dt, scale, treatment).0
@@ -499,7 +510,7 @@ fn normal_parts_applied(
     cp: &ContactPoint,
     before: PairHistory,
     dt: f64,
-    scale: f64,
+    scale: GuardScale,
     treatment: DampingTreatment,
 ) -> (NormalParts, AppliedDamping) {
     let stable = treatment == DampingTreatment::Stable;
@@ -537,14 +548,14 @@ fn normal_parts_applied(
         }
     }
     let applied = AppliedDamping {
-        normal: c_n * scale,
-        tangential: c_t * scale,
-        lubrication: c_lub * scale,
-        k_t: k_t * scale,
+        normal: c_n * scale.dashpot,
+        tangential: c_t * scale.dashpot,
+        lubrication: c_lub * scale.dashpot,
+        k_t: k_t * scale.spring,
     };
     let v_n = cp.n.dot(&cp.v_rel);
     let contact = if touching {
-        clipped_normal_force(scale * elastic, applied.normal, v_n)
+        clipped_normal_force(scale.spring * elastic, applied.normal, v_n)
     } else {
         0.0
     };
@@ -567,7 +578,7 @@ pub fn evaluate(
     cp: &ContactPoint,
     before: PairHistory,
     dt: f64,
-    scale: f64,
+    scale: GuardScale,
     treatment: DampingTreatment,
 ) -> ContactResult {
     let (parts, applied) = normal_parts_applied(law, wet, cp, before, dt, scale, treatment);
@@ -591,7 +602,7 @@ pub fn evaluate(
     };
     let f_n = parts.contact + parts.capillary + parts.lubrication;
     let k_n = if touching {
-        scale * law.elastic.stiffness(cp.gap)
+        scale.spring * law.elastic.stiffness(cp.gap)
     } else {
         0.0
     };
@@ -609,5 +620,6 @@ pub fn evaluate(
             applied.k_t,
             dt,
         ),
+        spring_share: spring_share(k_n, applied.k_t, dt),
     }
 }

@@ -25,7 +25,10 @@
 //!    (3.5 = m_i (1/m_i + r_i^2 / I_i), the tangential inverse mass of a sphere;
 //!    exact for an isolated equal pair). Where s_i or s_j exceeds
 //!    [`STABILITY_LIMIT`], every spring and dashpot coefficient of the contact
-//!    is scaled by STABILITY_LIMIT / max(s_i, s_j), and only there. The
+//!    is scaled by STABILITY_LIMIT / max(s_i, s_j), and only there (the
+//!    `uniform` guard), or, with `time.guard = "dashpots_first"`, the
+//!    dashpots give way first and the springs keep the law's stiffness
+//!    wherever their own share fits ([`GuardMode`], [`particle_factors`]). The
 //!    a-priori bound `physics::stability::guard_bound`, with the densest possible neighbourhood,
 //!    says at start whether this can happen at all; the Coulomb limit mu f_n
 //!    never changes, only how fast the contact relaxes towards it.
@@ -71,6 +74,96 @@ pub fn guard_scale(s_i: f64, s_j: f64) -> f64 {
     }
 }
 
+/// The spring part of one contact's share, times m_i [kg]: dt^2/2 max(k_n, 3.5 k_t)
+/// (the rest of [`stability_share`] is the dashpot part, dt max(c_n, 3.5 c_t)).
+#[inline]
+pub fn spring_share(k_n: f64, k_t: f64, dt: f64) -> f64 {
+    0.5 * dt * dt * k_n.max(TANGENTIAL_INVERSE_MASS_FACTOR * k_t)
+}
+
+/// The factors the guard applies to a contact's springs (k_n, k_t) and to
+/// its dashpots (normal, tangential, lubrication). 1 is "as the law says".
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GuardScale {
+    pub spring: f64,
+    pub dashpot: f64,
+}
+
+impl GuardScale {
+    pub const UNSCALED: GuardScale = GuardScale {
+        spring: 1.0,
+        dashpot: 1.0,
+    };
+
+    /// Both coefficients by the same factor (the `uniform` guard).
+    pub fn uniform(scale: f64) -> Self {
+        GuardScale {
+            spring: scale,
+            dashpot: scale,
+        }
+    }
+
+    /// The factors of a contact between particles with factors `self` and
+    /// `other`: each the smaller, so that neither particle's sum can exceed
+    /// the limit. For `uniform` factors L/s_i, L/s_j this is L / max(s_i, s_j)
+    /// bit for bit (correctly rounded division is monotone), as [`guard_scale`].
+    #[inline]
+    pub fn min(self, other: GuardScale) -> GuardScale {
+        GuardScale {
+            spring: self.spring.min(other.spring),
+            dashpot: self.dashpot.min(other.dashpot),
+        }
+    }
+
+    pub fn is_unscaled(&self) -> bool {
+        self.spring >= 1.0 && self.dashpot >= 1.0
+    }
+
+    /// The smaller of the two factors.
+    pub fn smallest(&self) -> f64 {
+        self.spring.min(self.dashpot)
+    }
+}
+
+pub use crate::config::schema::GuardMode;
+
+/// A particle's guard factors from its stability sum `s` (= K + D) and the
+/// spring part `k` of it (both divided by m_i). Below the limit, none.
+#[inline]
+pub fn particle_factors(mode: GuardMode, s: f64, k: f64) -> GuardScale {
+    if s <= STABILITY_LIMIT {
+        return GuardScale::UNSCALED;
+    }
+    // A law without an a-priori bound (Hertz-Mindlin's facet share) has no split.
+    let mode = if k.is_finite() {
+        mode
+    } else {
+        GuardMode::Uniform
+    };
+    match mode {
+        GuardMode::Uniform => GuardScale::uniform(STABILITY_LIMIT / s),
+        GuardMode::DashpotsFirst => {
+            // D' = min(D, max(L - K, L / 2)), K' = L - D', in two cases so
+            // that a spring that fits is not scaled by a rounding error.
+            let l = STABILITY_LIMIT;
+            let d = s - k;
+            if k <= 0.5 * l {
+                // Here D > L - K >= L / 2: the dashpots take what the springs leave.
+                GuardScale {
+                    spring: 1.0,
+                    dashpot: (l - k) / d,
+                }
+            } else {
+                let d_kept = d.min(0.5 * l);
+                GuardScale {
+                    spring: (l - d_kept) / k,
+                    dashpot: if d > d_kept { d_kept / d } else { 1.0 },
+                }
+            }
+        }
+    }
+}
+
 /// How dashpot coefficients enter the step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DampingTreatment {
@@ -107,6 +200,51 @@ mod tests {
         let m_eff = m / 2.0;
         let jury = (k / m_eff * dt * dt + 2.0 * c / m_eff * dt) / 4.0;
         assert!((s - jury).abs() < 1e-15);
+    }
+
+    /// Whatever the split, a particle's scaled sum K' + D' stays within the
+    /// limit; `uniform` is `guard_scale`; `dashpots_first` keeps springs whose
+    /// share fits beside half the budget and never drops the dashpots below it.
+    #[test]
+    fn particle_factors_keep_the_sum_within_the_limit() {
+        let l = STABILITY_LIMIT;
+        for &k in &[0.0, 0.05, 0.3, 0.45, 0.7, 0.9, 1.5, 4.0] {
+            for &d in &[0.0, 0.1, 0.5, 0.9, 2.0, 10.0] {
+                let s = k + d;
+                for mode in [GuardMode::Uniform, GuardMode::DashpotsFirst] {
+                    let f = particle_factors(mode, s, k);
+                    let scaled = f.spring * k + f.dashpot * (s - k);
+                    assert!(
+                        scaled <= l * (1.0 + 1e-12),
+                        "{mode:?} k {k} d {d}: {scaled}"
+                    );
+                    assert!(
+                        f.spring > 0.0 && f.spring <= 1.0 && f.dashpot > 0.0 && f.dashpot <= 1.0
+                    );
+                    if s <= l {
+                        assert!(f.is_unscaled());
+                    }
+                }
+                let u = particle_factors(GuardMode::Uniform, s, k);
+                assert_eq!(u.spring, guard_scale(s, 0.0));
+                let f = particle_factors(GuardMode::DashpotsFirst, s, k);
+                if s > l {
+                    if k <= 0.5 * l {
+                        assert_eq!(f.spring, 1.0, "k {k} d {d}");
+                    }
+                    assert!(
+                        f.dashpot * d >= (0.5 * l).min(d) * (1.0 - 1e-12),
+                        "k {k} d {d}"
+                    );
+                }
+            }
+        }
+        // Pair factors are the smaller of the two particles' (L / max for uniform).
+        let (a, b) = (
+            particle_factors(GuardMode::Uniform, 1.7, 0.2),
+            particle_factors(GuardMode::Uniform, 2.3, 0.9),
+        );
+        assert_eq!(a.min(b).spring, guard_scale(1.7, 2.3));
     }
 
     #[test]

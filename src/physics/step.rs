@@ -23,7 +23,7 @@
 //! in a [`Workspace`], the contact laws in a [`ContactModel`].
 
 use super::contact::{evaluate, normal_parts, ContactModel, ContactPoint, NormalParts, PairForce};
-use super::damping::{self, DampingTreatment};
+use super::damping::{self, DampingTreatment, GuardMode, GuardScale};
 use super::neighbours::{NeighbourList, SECOND};
 use crate::config::Params;
 use crate::geometry::{DrumMesh, FacetHit, Feature, MAX_WALL_HITS};
@@ -69,8 +69,14 @@ pub struct StepReport {
     pub contacts: u64,
     /// Pairs whose coefficients the guard scaled this step.
     pub scaled: u64,
-    /// The smallest guard scale applied this step (1 when none).
+    /// Of those, the pairs whose springs it scaled (all of them under the
+    /// `uniform` guard; under `dashpots_first` only where the dashpots alone
+    /// could not keep the sum within the limit).
+    pub springs_scaled: u64,
+    /// The smallest guard scale applied this step, spring or dashpot (1 when none).
     pub min_scale: f64,
+    /// The smallest spring scale applied this step (1 when none).
+    pub min_spring_scale: f64,
 }
 
 /// Running totals of step reports (for `drum bench` and the run log).
@@ -101,8 +107,12 @@ pub struct GuardTally {
     pub contact_steps: u64,
     /// Pair-steps whose coefficients the guard scaled.
     pub scaled_steps: u64,
-    /// The smallest scale applied (1 when none).
+    /// Pair-steps whose springs it scaled (k_n, k_t: the contact's stiffness).
+    pub springs_scaled_steps: u64,
+    /// The smallest scale applied, spring or dashpot (1 when none).
     pub min_scale: f64,
+    /// The smallest spring scale applied (1 when none).
+    pub min_spring_scale: f64,
 }
 
 impl Default for GuardTally {
@@ -110,7 +120,9 @@ impl Default for GuardTally {
         GuardTally {
             contact_steps: 0,
             scaled_steps: 0,
+            springs_scaled_steps: 0,
             min_scale: 1.0,
+            min_spring_scale: 1.0,
         }
     }
 }
@@ -119,15 +131,63 @@ impl GuardTally {
     pub fn add(&mut self, r: &StepReport) {
         self.contact_steps += r.contacts;
         self.scaled_steps += r.scaled;
+        self.springs_scaled_steps += r.springs_scaled;
         self.min_scale = self.min_scale.min(r.min_scale);
+        self.min_spring_scale = self.min_spring_scale.min(r.min_spring_scale);
+    }
+
+    fn fraction(&self, steps: u64) -> f64 {
+        if self.contact_steps == 0 {
+            0.0
+        } else {
+            steps as f64 / self.contact_steps as f64
+        }
     }
 
     /// Fraction of interacting pair-steps the guard scaled.
     pub fn scaled_fraction(&self) -> f64 {
-        if self.contact_steps == 0 {
-            0.0
-        } else {
-            self.scaled_steps as f64 / self.contact_steps as f64
+        self.fraction(self.scaled_steps)
+    }
+
+    /// Fraction of interacting pair-steps whose springs the guard scaled.
+    pub fn springs_scaled_fraction(&self) -> f64 {
+        self.fraction(self.springs_scaled_steps)
+    }
+}
+
+/// What pass 5 scaled: counts and minima, so that the merge does not depend
+/// on how the pairs are split among threads.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct GuardActed {
+    pairs: u64,
+    springs: u64,
+    min_scale: f64,
+    min_spring_scale: f64,
+}
+
+impl GuardActed {
+    const NOTHING: GuardActed = GuardActed {
+        pairs: 0,
+        springs: 0,
+        min_scale: 1.0,
+        min_spring_scale: 1.0,
+    };
+
+    fn pair(scale: GuardScale) -> Self {
+        GuardActed {
+            pairs: 1,
+            springs: u64::from(scale.spring < 1.0),
+            min_scale: scale.smallest(),
+            min_spring_scale: scale.spring,
+        }
+    }
+
+    fn merge(a: Self, b: Self) -> Self {
+        GuardActed {
+            pairs: a.pairs + b.pairs,
+            springs: a.springs + b.springs,
+            min_scale: a.min_scale.min(b.min_scale),
+            min_spring_scale: a.min_spring_scale.min(b.min_spring_scale),
         }
     }
 }
@@ -164,8 +224,11 @@ pub struct Workspace {
     pair_next: Vec<PairHistory>,
     /// Each pair's stability share (pass 3).
     pair_share: Vec<f64>,
-    /// Per-particle stability sums s_i (pass 4).
-    stability_sum: Vec<f64>,
+    /// Its spring part (pass 3; only for the `dashpots_first` guard).
+    pair_spring_share: Vec<f64>,
+    /// Per-particle guard factors from the stability sums s_i (pass 4;
+    /// unscaled where s_i is within the limit or not computed).
+    guard_factor: Vec<GuardScale>,
     /// Facet contacts found in pass 1 (valid up to `wall_hit_count`).
     wall_hits: Vec<[FacetHit; MAX_WALL_CONTACTS]>,
     wall_hit_count: Vec<u8>,
@@ -179,6 +242,8 @@ pub struct Workspace {
 struct GuardTables {
     /// Stability share of one facet contact per class [kg].
     wall_share: Vec<f64>,
+    /// Its spring part per class [kg].
+    wall_spring_share: Vec<f64>,
     /// Largest stability share of a particle pair per class pair [kg].
     pair_share_max: Vec<f64>,
     /// The same for a pair of wet particles (with lubrication at contact).
@@ -205,6 +270,8 @@ pub struct Engine {
     /// How dashpot coefficients enter the step; `Stable` unless a test wants
     /// to show what the plain explicit update does.
     pub damping_treatment: DampingTreatment,
+    /// How the guard splits the stability budget (`time.guard`).
+    pub guard_mode: GuardMode,
     guard: GuardTables,
     work: Workspace,
 }
@@ -220,7 +287,7 @@ fn pair_at(
     i: usize,
     j: usize,
     hist: &PairHistory,
-    scale: f64,
+    scale: GuardScale,
     treatment: DampingTreatment,
 ) -> super::contact::ContactResult {
     let d = p.position[i] - p.position[j];
@@ -279,13 +346,14 @@ impl Engine {
         };
         let guard = GuardTables {
             wall_share: model.walls.iter().map(|l| l.max_share(0.0, dt)).collect(),
+            wall_spring_share: model.walls.iter().map(|l| l.max_spring_share(dt)).collect(),
             pair_share_max,
             pair_share_max_wet,
             at_risk: Vec::new(),
             any_at_risk: false,
         };
         let work = Workspace {
-            stability_sum: vec![0.0; n_particles],
+            guard_factor: vec![GuardScale::UNSCALED; n_particles],
             wall_hits: vec![[EMPTY_HIT; MAX_WALL_CONTACTS]; n_particles],
             wall_hit_count: vec![0; n_particles],
             wall_history_count: vec![0; n_particles],
@@ -294,6 +362,7 @@ impl Engine {
         Engine {
             gravity: Vec3::new(0.0, -params.drum.gravity, 0.0),
             damping_treatment: DampingTreatment::Stable,
+            guard_mode: params.guard,
             params,
             model,
             mesh,
@@ -307,6 +376,7 @@ impl Engine {
     pub fn step(&mut self, state: &mut State) -> StepReport {
         let mut report = StepReport {
             min_scale: 1.0,
+            min_spring_scale: 1.0,
             ..Default::default()
         };
         let mut clock = Instant::now();
@@ -329,7 +399,9 @@ impl Engine {
         let exceeded = self.stability_sums(state);
         report.times.walls_and_sums = lap(&mut clock);
         report.guard_acted = exceeded;
-        (report.scaled, report.min_scale) = self.guard_and_commit(state, exceeded);
+        let scaled = self.guard_and_commit(state, exceeded);
+        (report.scaled, report.springs_scaled) = (scaled.pairs, scaled.springs);
+        (report.min_scale, report.min_spring_scale) = (scaled.min_scale, scaled.min_spring_scale);
         report.times.rescale_and_commit = lap(&mut clock);
         self.gather_walls_and_kick(state, true);
         report.times.gather_and_kick = lap(&mut clock);
@@ -493,7 +565,10 @@ impl Engine {
             .collect();
         guard.any_at_risk = guard.at_risk.iter().any(|&r| r);
         if !guard.any_at_risk {
-            self.work.stability_sum.iter_mut().for_each(|s| *s = 0.0);
+            self.work
+                .guard_factor
+                .iter_mut()
+                .for_each(|f| *f = GuardScale::UNSCALED);
         }
         state.contacts.pairs = pairs;
         state.contacts.history = history;
@@ -515,65 +590,114 @@ impl Engine {
         work.pair_force.resize(np, PairForce::default());
         work.pair_next.resize(np, PairHistory::default());
         work.pair_share.resize(np, 0.0);
-        contacts
+        let eval = |&[i, j]: &[u32; 2],
+                    hist: &PairHistory,
+                    force: &mut PairForce,
+                    next: &mut PairHistory,
+                    share: &mut f64| {
+            let r = pair_at(
+                model,
+                p,
+                i as usize,
+                j as usize,
+                hist,
+                GuardScale::UNSCALED,
+                treatment,
+            );
+            *force = r.force;
+            *next = r.history();
+            *share = r.share;
+            (
+                r.spring_share,
+                (u64::from(r.share > 0.0), next.bridge != hist.bridge),
+            )
+        };
+        let pairs = contacts
             .pairs
             .par_iter()
             .with_min_len(4 * MIN_TASK)
             .zip(contacts.history.par_iter())
             .zip(work.pair_force.par_iter_mut())
             .zip(work.pair_next.par_iter_mut())
-            .zip(work.pair_share.par_iter_mut())
-            .map(|((((&[i, j], hist), force), next), share)| {
-                let r = pair_at(model, p, i as usize, j as usize, hist, 1.0, treatment);
-                *force = r.force;
-                *next = r.history();
-                *share = r.share;
-                (u64::from(r.share > 0.0), next.bridge != hist.bridge)
-            })
-            .reduce(|| (0, false), |a, b| (a.0 + b.0, a.1 || b.1))
+            .zip(work.pair_share.par_iter_mut());
+        let add = |a: (u64, bool), b: (u64, bool)| (a.0 + b.0, a.1 || b.1);
+        // The spring parts are needed (and written) only to split the budget.
+        if self.guard_mode == GuardMode::DashpotsFirst {
+            work.pair_spring_share.resize(np, 0.0);
+            pairs
+                .zip(work.pair_spring_share.par_iter_mut())
+                .map(|(((((pair, hist), force), next), share), spring)| {
+                    let (k, counts) = eval(pair, hist, force, next, share);
+                    *spring = k;
+                    counts
+                })
+                .reduce(|| (0, false), add)
+        } else {
+            pairs
+                .map(|((((pair, hist), force), next), share)| {
+                    eval(pair, hist, force, next, share).1
+                })
+                .reduce(|| (0, false), add)
+        }
     }
 
     /// Pass 4: the stability sums s_i of the particles at risk (facet
-    /// contacts were found in pass 1 or by `detect_walls`); whether any
+    /// contacts were found in pass 1 or by `detect_walls`) and the guard
+    /// factors they give (`damping::particle_factors`); whether any sum
     /// exceeds the limit, so that some contact is rescaled in pass 5.
     fn stability_sums(&mut self, state: &State) -> bool {
         let p = &state.particles;
         let n = p.len();
         let work = &mut self.work;
-        work.stability_sum.resize(n, 0.0);
+        work.guard_factor.resize(n, GuardScale::UNSCALED);
         if self.damping_treatment != DampingTreatment::Stable || !self.guard.any_at_risk {
             return false;
         }
+        let mode = self.guard_mode;
+        let split = mode == GuardMode::DashpotsFirst;
         let index = &self.neighbours.index;
-        let shares = &work.pair_share;
-        let wall_share = &self.guard.wall_share;
+        let (shares, spring_shares) = (&work.pair_share, &work.pair_spring_share);
+        let (wall_share, wall_spring_share) =
+            (&self.guard.wall_share, &self.guard.wall_spring_share);
         let at_risk = &self.guard.at_risk;
         let counts = &work.wall_hit_count;
-        work.stability_sum
+        work.guard_factor
             .par_iter_mut()
             .with_min_len(MIN_TASK)
             .enumerate()
-            .map(|(i, s)| {
-                *s = if at_risk[i] {
-                    let mut sum = counts[i] as f64 * wall_share[p.class[i] as usize];
-                    for &e in
-                        &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize]
-                    {
-                        sum += shares[(e & !SECOND) as usize];
+            .map(|(i, factor)| {
+                if !at_risk[i] {
+                    *factor = GuardScale::UNSCALED;
+                    return false;
+                }
+                let class = p.class[i] as usize;
+                let walls = counts[i] as f64;
+                let entries =
+                    &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize];
+                let mut sum = walls * wall_share[class];
+                for &e in entries {
+                    sum += shares[(e & !SECOND) as usize];
+                }
+                let s = sum / p.mass[i];
+                let k = if split {
+                    let mut springs = walls * wall_spring_share[class];
+                    for &e in entries {
+                        springs += spring_shares[(e & !SECOND) as usize];
                     }
-                    sum / p.mass[i]
+                    springs / p.mass[i]
                 } else {
                     0.0
                 };
-                *s > damping::STABILITY_LIMIT
+                *factor = damping::particle_factors(mode, s, k);
+                s > damping::STABILITY_LIMIT
             })
             .reduce(|| false, |a, b| a || b)
     }
 
     /// Pass 5: where a stability sum exceeds its limit, the pair is
     /// recomputed with scaled coefficients; the pair history is committed.
-    /// Returns how many pairs were scaled and the smallest scale.
-    fn guard_and_commit(&mut self, state: &mut State, exceeded: bool) -> (u64, f64) {
+    /// Returns what was scaled.
+    fn guard_and_commit(&mut self, state: &mut State, exceeded: bool) -> GuardActed {
         let State {
             particles: p,
             contacts,
@@ -583,11 +707,11 @@ impl Engine {
         if !exceeded {
             // No coefficient is scaled: pass 3's history is final.
             std::mem::swap(&mut contacts.history, &mut work.pair_next);
-            return (0, 1.0);
+            return GuardActed::NOTHING;
         }
         let model = &self.model;
         let treatment = self.damping_treatment;
-        let sums = &work.stability_sum;
+        let factors = &work.guard_factor;
         contacts
             .pairs
             .par_iter()
@@ -597,21 +721,21 @@ impl Engine {
             .zip(work.pair_next.par_iter())
             .map(|(((&[i, j], hist), force), next)| {
                 let (i, j) = (i as usize, j as usize);
-                let scale = damping::guard_scale(sums[i], sums[j]);
-                if scale < 1.0 {
+                let scale = factors[i].min(factors[j]);
+                if !scale.is_unscaled() {
                     let r = pair_at(model, p, i, j, hist, scale, treatment);
                     *force = r.force;
                     *hist = r.history();
                     // Only pairs that interact are changed by their scale.
                     if r.share > 0.0 {
-                        return (1, scale);
+                        return GuardActed::pair(scale);
                     }
                 } else {
                     *hist = *next;
                 }
-                (0, 1.0)
+                GuardActed::NOTHING
             })
-            .reduce(|| (0, 1.0), |a, b| (a.0 + b.0, a.1.min(b.1)))
+            .reduce(|| GuardActed::NOTHING, GuardActed::merge)
     }
 
     /// Pass 6: per particle, gravity plus its pairs' forces in pair order,
@@ -630,7 +754,7 @@ impl Engine {
         let n = p.position.len();
         let index = &self.neighbours.index;
         let work = &mut self.work;
-        let sums = &work.stability_sum;
+        let factors = &work.guard_factor;
         let buffer = &work.pair_force;
         let wall_hits = &work.wall_hits;
         let wall_hit_count = &work.wall_hit_count;
@@ -670,9 +794,9 @@ impl Engine {
                             let wall_hist = &mut wall_hists[local];
                             let law = &wall_laws[class[i] as usize];
                             let scale = if stable {
-                                damping::guard_scale(sums[i], 0.0)
+                                factors[i]
                             } else {
-                                1.0
+                                GuardScale::UNSCALED
                             };
                             let mut next = WallContacts::default();
                             for h in &wall_hits[i][..hit_count] {
@@ -789,11 +913,11 @@ impl Engine {
             _ => None,
         };
         let stable = self.damping_treatment == DampingTreatment::Stable;
-        let sums = &self.work.stability_sum;
+        let factors = &self.work.guard_factor;
         let scale = if stable {
-            damping::guard_scale(sums[i], sums[j])
+            factors[i].min(factors[j])
         } else {
-            1.0
+            GuardScale::UNSCALED
         };
         normal_parts(
             &m.pairs[kind],

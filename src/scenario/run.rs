@@ -74,9 +74,17 @@ pub struct RotationRow {
     /// coefficients the stability guard scaled (`physics::damping`).
     #[serde(default = "unknown")]
     pub guard_scaled_fraction: f64,
-    /// The smallest guard scale since the last row (1: the guard did not act).
+    /// The smallest guard scale since the last row, spring or dashpot (1:
+    /// the guard did not act).
     #[serde(default = "unknown")]
     pub guard_min_scale: f64,
+    /// Fraction of interacting pair-steps whose springs the guard scaled
+    /// (schema 4; equal to `guard_scaled_fraction` under the `uniform` guard).
+    #[serde(default = "unknown")]
+    pub guard_springs_scaled_fraction: f64,
+    /// The smallest spring scale since the last row (schema 4).
+    #[serde(default = "unknown")]
+    pub guard_min_spring_scale: f64,
     /// `io::summary::SUMMARY_SCHEMA_VERSION` of the writer.
     pub schema_version: u32,
 }
@@ -332,6 +340,8 @@ impl Simulation {
                 / self.state.particles.len() as f64,
             guard_scaled_fraction: self.guard.scaled_fraction(),
             guard_min_scale: self.guard.min_scale,
+            guard_springs_scaled_fraction: self.guard.springs_scaled_fraction(),
+            guard_min_spring_scale: self.guard.min_spring_scale,
             schema_version: crate::io::summary::SUMMARY_SCHEMA_VERSION,
         }
     }

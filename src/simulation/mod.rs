@@ -15,6 +15,7 @@ pub mod observer;
 pub use checkpoint::{Checkpoint, CheckpointEvery};
 pub use observer::{CheckpointReason, Observer, Progress, Recorder, Tables};
 
+use crate::config::schema::GuardMode;
 use crate::config::{self, resolve, Config, ConfigError, Params};
 use crate::model::hash::state_blake3;
 use crate::model::Phase;
@@ -55,6 +56,9 @@ pub struct Plan {
     /// A resume continues at this time step [s] instead of the checkpoint's
     /// (the convergence studies); nothing else of the physics changes.
     pub new_dt: Option<f64>,
+    /// A resume continues with this stability guard (`time.guard`) instead
+    /// of the checkpoint's: like dt, a numerical treatment, not the model.
+    pub new_guard: Option<GuardMode>,
 }
 
 impl Plan {
@@ -67,6 +71,7 @@ impl Plan {
             deadline: None,
             interrupt: None,
             new_dt: None,
+            new_guard: None,
         }
     }
 
@@ -79,6 +84,7 @@ impl Plan {
             deadline: None,
             interrupt: None,
             new_dt: None,
+            new_guard: None,
         }
     }
 }
@@ -157,6 +163,8 @@ pub struct Run {
     pub resumed_from: Option<ResumedFrom>,
     /// `(old dt, new dt)` when a resume changed the time step.
     pub dt_change: Option<(f64, f64)>,
+    /// `(old, new)` when a resume changed the stability guard.
+    pub guard_change: Option<(GuardMode, GuardMode)>,
     deadline: Option<Instant>,
     interrupt: Option<Arc<AtomicBool>>,
 }
@@ -166,6 +174,7 @@ impl Run {
     /// resume), the initial state, and where the run ends. Writes nothing.
     pub fn prepare(plan: Plan) -> Result<Run, RunFailure> {
         let mut dt_change = None;
+        let mut guard_change = None;
         let (config, sim, tables, resumed_from, inherited) = match plan.start {
             Start::Pour(config) => {
                 let config = *config;
@@ -190,6 +199,11 @@ impl Run {
                     rescale_steps(&mut state, old_dt / new_dt);
                     dt_change = Some((old_dt, new_dt));
                 }
+                let old_guard = config.time.guard;
+                if let Some(new_guard) = plan.new_guard.filter(|&g| g != old_guard) {
+                    config.time.guard = new_guard;
+                    guard_change = Some((old_guard, new_guard));
+                }
                 let params = resolve(&config)?;
                 let seed = config.seed;
                 let from = ResumedFrom {
@@ -204,8 +218,8 @@ impl Run {
                 };
                 let mut sim = Simulation::from_state(params, state, seed);
                 sim.guard = ckpt.guard;
-                if dt_change.is_some() {
-                    // The carried forces used the old dt's damping coefficients.
+                if dt_change.is_some() || guard_change.is_some() {
+                    // The carried forces used the old dt's (or guard's) coefficients.
                     sim.engine.initial_forces(&mut sim.state);
                 }
                 (config, sim, tables, Some(from), ckpt.checkpoint_every)
@@ -235,6 +249,7 @@ impl Run {
             checkpoint_every: plan.checkpoint_every.or(inherited),
             resumed_from,
             dt_change,
+            guard_change,
             deadline: plan.deadline,
             interrupt: plan.interrupt,
         })
@@ -284,6 +299,16 @@ impl Run {
                     "time step changed on resume: dt {old:.6e} s -> {new:.6e} s (ratio {:.6}); step counters rescaled to the new dt (step {}), forces recomputed; every other parameter is the checkpoint's",
                     old / new,
                     self.sim.state.step
+                ),
+            );
+        }
+        if let Some((old, new)) = self.guard_change {
+            say(
+                observers,
+                &format!(
+                    "stability guard changed on resume: time.guard {} -> {}; forces recomputed; every other parameter is the checkpoint's",
+                    old.name(),
+                    new.name()
                 ),
             );
         }

@@ -60,6 +60,9 @@ OBSERVABLES = [
     ("erosions_per_rot", "erosions N- per wet rotation", "rate"),
     ("guard_scaled_fraction", "guard scaled fraction", "mean"),
     ("guard_min_scale", "guard smallest scale", "min"),
+    # summary schema 4; under the uniform guard equal to the two above
+    ("guard_springs_scaled_fraction", "guard: springs scaled fraction", "mean"),
+    ("guard_min_spring_scale", "guard: smallest spring scale", "min"),
 ]
 NAME_RE = re.compile(r"^summary_seed(\d+)_dt(.+)\.csv$")
 K_SE = 2.0  # the tolerance: K_SE standard errors of the difference

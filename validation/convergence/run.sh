@@ -14,6 +14,9 @@
 # usage: validation/convergence/run.sh [WORK_DIR] [SEEDS...]
 #   WORK_DIR default /work/bg/conv; SEEDS default "1 2 3"
 #   DRUM=path/to/drum (default target/release/drum), THREADS (default 1), NICE (default 19)
+#   GUARD=uniform|dashpots_first: the branches continue with this stability
+#   guard (`drum resume --guard`; default: the preset's, `uniform`); their
+#   summaries go to results/guard-$GUARD/ (the uniform study's stay in results/)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 WORK=${1:-/work/bg/conv}
@@ -22,13 +25,19 @@ SEEDS=${*:-1 2 3}
 DRUM=${DRUM:-target/release/drum}
 THREADS=${THREADS:-1}
 NICE=${NICE:-19}
-RESULTS=validation/convergence/results
+GUARD=${GUARD:-}
+RESULTS=validation/convergence/results${GUARD:+/guard-$GUARD}
+GUARD_ARGS=${GUARD:+--guard $GUARD}
 mkdir -p "$WORK" "$RESULTS"
 # t_c of the smallest pair of the paper preset, from drum itself.
-TC=$("$DRUM" config --preset paper | awk -F' = ' '/^collision_time_min/ {print $2; exit}')
+TC=$("$DRUM" config --preset paper | awk -F' = ' '/^collision_time_min/ && !seen {print $2; seen = 1}')
 DT_TC20=$(python3 -c "print(f'{$TC/20:.6e}')")
 DTS="1e-7 5e-8 2.5e-8 $DT_TC20"
 WET_END=6
+PERIOD=$("$DRUM" config --preset paper | awk -F' = ' '/^period/ && !seen {print $2; seen = 1}')
+# A checkpoint every tenth of a rotation of the branch's own dt: a rotation at
+# t_c/20 is ~2.5 h of one niced core, longer than a session may keep a process.
+cadence() { python3 -c "print(f'{max(1, round($PERIOD / $1 / 10))}steps')"; }
 
 # The newest summary.csv under DIR that reaches rotation R, if any.
 finished() {
@@ -42,10 +51,16 @@ finished() {
   return 1
 }
 
-# The checkpoint with the highest rotation number under DIR.
+# The newest checkpoint (rot_*, step_* or stop_step_*) under DIR, by the
+# simulated step it holds: resumes nest, so names alone do not order them.
 newest_checkpoint() {
   [ -d "$1" ] || return 0
-  find "$1" -path '*/checkpoints/rot_*.h5' | awk -F'rot_' '{print $NF" "$0}' | sort -n | tail -1 | cut -d' ' -f2-
+  local f best="" best_step=-1 step
+  for f in $(find "$1" -path '*/checkpoints/*.h5'); do
+    step=$("$DRUM" inspect "$f" 2>/dev/null | awk '/^step: / && !seen {print $2; seen = 1}') || continue
+    if [ -n "$step" ] && [ "$step" -gt "$best_step" ]; then best=$f; best_step=$step; fi
+  done
+  echo "$best"
 }
 
 # run_branch DIR UNTIL START_ARGS...: runs (or resumes) until rotation UNTIL.
@@ -71,9 +86,10 @@ for seed in $SEEDS; do
     branch=$WORK/s${seed}_dt$dt
     if ! finished "$branch" "$WET_END" >/dev/null; then
       if [ -z "$(newest_checkpoint "$branch")" ]; then
-        echo "$(date -u +%FT%TZ) branch $branch from $wet_ckpt"
-        nice -n "$NICE" "$DRUM" resume "$wet_ckpt" --dt "$dt" --until-rotation "$WET_END" \
-          --threads "$THREADS" --checkpoint-every 1rot --out "$branch" --force > "$branch.log" 2>&1 || true
+        echo "$(date -u +%FT%TZ) branch $branch from $wet_ckpt ${GUARD_ARGS}"
+        # shellcheck disable=SC2086
+        nice -n "$NICE" "$DRUM" resume "$wet_ckpt" --dt "$dt" $GUARD_ARGS --until-rotation "$WET_END" \
+          --threads "$THREADS" --checkpoint-every "$(cadence "$dt")" --out "$branch" --force > "$branch.log" 2>&1 || true
       fi
       run_branch "$branch" "$WET_END"
     fi
