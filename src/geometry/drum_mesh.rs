@@ -94,15 +94,98 @@ impl DrumMesh {
     /// sphere is always on a face, so edges and vertices never double-count.
     /// Returns the number of hits written into `out` (at most its length).
     pub fn contacts(&self, p: Vec3, r: f64, out: &mut [FacetHit]) -> usize {
-        let n = self.sides as i64;
-        let w = 2.0 * PI / n as f64;
-        let rho = (p.x * p.x + p.y * p.y).sqrt();
-        let near_side = rho > self.inscribed_radius - r;
-        let near_top = p.z > 0.5 * self.length - r;
-        let near_bottom = p.z < -0.5 * self.length + r;
-        if !(near_side || near_top || near_bottom) {
+        let near = self.near(p, r);
+        if !near.any() {
             return 0;
         }
+        let mut hits: [Option<FacetHit>; MAX_WALL_HITS] = [None; MAX_WALL_HITS];
+        let mut count = 0;
+        self.for_each_window_facet(p, r, near, |id| {
+            if count < MAX_WALL_HITS {
+                if let Some(hit) = sphere_triangle(&self.facets[id as usize], id, p, r) {
+                    hits[count] = Some(hit);
+                    count += 1;
+                }
+            }
+        });
+        resolve_hits(&mut hits[..count], r, out)
+    }
+
+    /// [`Self::contacts`] with the facets to test given: `candidates`, in
+    /// ascending id, must hold every facet the sphere touches (as
+    /// [`Self::candidates`] lists them for a nearby position), and at most
+    /// [`MAX_WALL_HITS`] of them. The result is then that of `contacts`, bit
+    /// for bit: both test the same triangles that the sphere can touch, with
+    /// the same filters, and neither truncates.
+    pub fn contacts_among(
+        &self,
+        p: Vec3,
+        r: f64,
+        candidates: &[u16],
+        out: &mut [FacetHit],
+    ) -> usize {
+        if candidates.is_empty() {
+            return 0;
+        }
+        debug_assert!(candidates.len() <= MAX_WALL_HITS);
+        let near = self.near(p, r);
+        let mut hits: [Option<FacetHit>; MAX_WALL_HITS] = [None; MAX_WALL_HITS];
+        let mut count = 0;
+        for &id in candidates {
+            let id = u32::from(id);
+            if near.allows(id) {
+                if let Some(hit) = sphere_triangle(&self.facets[id as usize], id, p, r) {
+                    hits[count] = Some(hit);
+                    count += 1;
+                }
+            }
+        }
+        resolve_hits(&mut hits[..count], r, out)
+    }
+
+    /// The facets within `reach` of `p` (any feature), in ascending id, into
+    /// `out`; `None` when there are more than `out.len()`. A sphere of radius
+    /// r at any point within `reach - r` of `p` can touch only these.
+    pub fn candidates(&self, p: Vec3, reach: f64, out: &mut [u16]) -> Option<usize> {
+        let near = self.near(p, reach);
+        let mut count = 0;
+        let mut overflow = false;
+        if near.any() {
+            self.for_each_window_facet(p, reach, near, |id| {
+                if facet_within(&self.facets[id as usize], p, reach) {
+                    if count < out.len() {
+                        out[count] = id as u16;
+                        count += 1;
+                    } else {
+                        overflow = true;
+                    }
+                }
+            });
+        }
+        if overflow {
+            return None;
+        }
+        out[..count].sort_unstable();
+        Some(count)
+    }
+
+    /// Which kinds of facet a sphere at `p` of radius `r` can reach.
+    fn near(&self, p: Vec3, r: f64) -> Near {
+        let rho = (p.x * p.x + p.y * p.y).sqrt();
+        Near {
+            rho,
+            side: rho > self.inscribed_radius - r,
+            top: p.z > 0.5 * self.length - r,
+            bottom: p.z < -0.5 * self.length + r,
+        }
+    }
+
+    /// Calls `visit` with every facet of the kinds `near` allows in the
+    /// sectors the sphere can reach, sector by sector from the window's start.
+    fn for_each_window_facet(&self, p: Vec3, r: f64, near: Near, mut visit: impl FnMut(u32)) {
+        let n = self.sides as i64;
+        let w = 2.0 * PI / n as f64;
+        let rho = near.rho;
         // Candidate sectors: those within the angular half-width asin(r / rho)
         // of the sphere as seen from the axis. Both angles are bounded from
         // above cheaply (only the candidate set widens, never the contacts).
@@ -121,54 +204,81 @@ impl DrumMesh {
                 (lo, hi)
             }
         };
-        let mut hits: [Option<FacetHit>; MAX_WALL_HITS] = [None; MAX_WALL_HITS];
-        let mut count = 0;
-        let mut push = |hit: FacetHit, hits: &mut [Option<FacetHit>; MAX_WALL_HITS]| {
-            if count < MAX_WALL_HITS {
-                hits[count] = Some(hit);
-                count += 1;
-            }
-        };
         for k in k_lo..=k_hi {
             let sector = k.rem_euclid(n) as u32;
-            let kinds = [near_top, near_bottom, near_side, near_side];
-            for (t, &on) in kinds.iter().enumerate() {
-                if !on {
-                    continue;
-                }
-                let id = 4 * sector + t as u32;
-                if let Some(hit) = sphere_triangle(&self.facets[id as usize], id, p, r) {
-                    push(hit, &mut hits);
+            for t in 0..4 {
+                let id = 4 * sector + t;
+                if near.allows(id) {
+                    visit(id);
                 }
             }
         }
-        // Sort by facet index (insertion sort; a handful of entries).
-        let slice = &mut hits[..count];
-        for i in 1..slice.len() {
-            let mut j = i;
-            while j > 0 && slice[j - 1].unwrap().facet > slice[j].unwrap().facet {
-                slice.swap(j - 1, j);
-                j -= 1;
-            }
-        }
-        let has_face = slice.iter().any(|h| h.unwrap().feature == Feature::Face);
-        let mut kept = 0;
-        for h in slice.iter().map(|h| h.unwrap()) {
-            let duplicate = out[..kept].iter().any(|o| {
-                if h.feature == Feature::Face {
-                    o.feature == Feature::Face && (o.normal - h.normal).norm_squared() < 1e-20
-                } else {
-                    (o.point - h.point).norm_squared() <= 1e-24 * r * r
-                }
-            });
-            let wanted = h.feature == Feature::Face || !has_face;
-            if wanted && !duplicate && kept < out.len() {
-                out[kept] = h;
-                kept += 1;
-            }
-        }
-        kept
     }
+}
+
+/// Which facet kinds a sphere can reach (facet 4 k + t: t = 0 top cap,
+/// 1 bottom cap, 2 and 3 side).
+#[derive(Debug, Clone, Copy)]
+struct Near {
+    rho: f64,
+    side: bool,
+    top: bool,
+    bottom: bool,
+}
+
+impl Near {
+    fn any(&self) -> bool {
+        self.side || self.top || self.bottom
+    }
+
+    fn allows(&self, id: u32) -> bool {
+        match id % 4 {
+            0 => self.top,
+            1 => self.bottom,
+            _ => self.side,
+        }
+    }
+}
+
+/// The raw hits sorted by facet, faces preferred over edges and vertices,
+/// one hit per shared point, into `out`; returns how many.
+fn resolve_hits(hits: &mut [Option<FacetHit>], r: f64, out: &mut [FacetHit]) -> usize {
+    // Sort by facet index (insertion sort; a handful of entries).
+    for i in 1..hits.len() {
+        let mut j = i;
+        while j > 0 && hits[j - 1].unwrap().facet > hits[j].unwrap().facet {
+            hits.swap(j - 1, j);
+            j -= 1;
+        }
+    }
+    let has_face = hits.iter().any(|h| h.unwrap().feature == Feature::Face);
+    let mut kept = 0;
+    for h in hits.iter().map(|h| h.unwrap()) {
+        let duplicate = out[..kept].iter().any(|o| {
+            if h.feature == Feature::Face {
+                o.feature == Feature::Face && (o.normal - h.normal).norm_squared() < 1e-20
+            } else {
+                (o.point - h.point).norm_squared() <= 1e-24 * r * r
+            }
+        });
+        let wanted = h.feature == Feature::Face || !has_face;
+        if wanted && !duplicate && kept < out.len() {
+            out[kept] = h;
+            kept += 1;
+        }
+    }
+    kept
+}
+
+/// Whether any point of the triangle lies within `reach` of `p` (a
+/// conservative candidate test: a centre exactly on the triangle counts).
+fn facet_within(f: &Facet, p: Vec3, reach: f64) -> bool {
+    let dist_plane = (p - f.a).dot(&f.normal);
+    if dist_plane >= reach || dist_plane <= -reach {
+        return false;
+    }
+    let (q, _) = closest_point_on_triangle(p, f.a, f.b, f.c);
+    (p - q).norm_squared() < reach * reach
 }
 
 /// Bound on the error of [`approximate_angle`] [rad], with a margin.
@@ -343,6 +453,55 @@ mod tests {
             with_contact += usize::from(na > 0);
         }
         assert!(with_contact > 10_000, "{with_contact}");
+    }
+
+    /// Candidates listed at a position p0 with the reach r + m hold every
+    /// facet a sphere of radius r touches anywhere within m of p0, so that
+    /// `contacts_among` gives `contacts`' hits bit for bit (or the list
+    /// overflows and the caller searches). Points all over the drum,
+    /// including the axis at the caps where every fan triangle is in reach.
+    #[test]
+    fn listed_candidates_give_the_contacts_bit_for_bit() {
+        let m = DrumMesh::new(0.022, 0.036, 48);
+        use crate::model::rng::{CounterRng, Stream};
+        let mut rng = CounterRng::new(11, Stream::Fill);
+        let mut unit = || rng.unit();
+        let (mut with_contact, mut searched) = (0, 0);
+        for k in 0..200_000 {
+            let r = 0.0005 + 0.002 * unit();
+            let margin = 0.0004 * unit();
+            let rho = m.radius
+                * if k % 10 == 0 {
+                    0.1 * unit()
+                } else {
+                    0.8 + 0.25 * unit()
+                };
+            let a = 2.0 * PI * unit();
+            let z = (unit() - 0.5) * (m.length + 0.004);
+            let p0 = Vec3::new(rho * a.cos(), rho * a.sin(), z);
+            let mut ids = [0u16; MAX_WALL_HITS];
+            let Some(n) = m.candidates(p0, r + margin, &mut ids) else {
+                searched += 1;
+                continue;
+            };
+            assert!(ids[..n].windows(2).all(|w| w[0] < w[1]));
+            // A point within the margin of p0 (a random direction, length < margin).
+            let d = Vec3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5);
+            let p = p0 + d * (margin * unit() / (d.norm() + 1e-300)).min(margin);
+            let (mut a_out, mut b_out) = ([EMPTY; 4], [EMPTY; 4]);
+            let na = m.contacts(p, r, &mut a_out);
+            let nb = m.contacts_among(p, r, &ids[..n], &mut b_out);
+            assert_eq!(na, nb, "at {p:?}, r {r}, from {p0:?}");
+            for (x, y) in a_out[..na].iter().zip(&b_out[..nb]) {
+                assert_eq!((x.facet, x.feature), (y.facet, y.feature));
+                assert_eq!(x.overlap.to_bits(), y.overlap.to_bits());
+                assert_eq!(x.normal, y.normal);
+                assert_eq!(x.point, y.point);
+            }
+            with_contact += usize::from(na > 0);
+        }
+        assert!(with_contact > 10_000, "{with_contact}");
+        assert!(searched > 0 && searched < 20_000, "{searched}");
     }
 
     #[test]

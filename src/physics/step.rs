@@ -2,14 +2,17 @@
 //! a short list of named passes over separate data (rapier's pipeline shape):
 //!
 //! 1. [`Engine::kick_drift_and_find_walls`]: per particle, the first half kick,
-//!    the drift, the facets it now touches (drum frame of the new step) and
-//!    whether it moved far enough to need a neighbour rebuild;
+//!    the drift, the facets it now touches (drum frame of the new step; only
+//!    its listed candidate facets are tested, `FacetCandidates`), whether its
+//!    stability sum can exceed the limit this step, and whether it moved far
+//!    enough to need a neighbour rebuild;
 //! 2. [`Engine::rebuild_neighbours`], only then: storage re-sorted by cell,
 //!    candidate pairs rebuilt, pair history carried over by particle ids;
 //! 3. [`Engine::pair_forces`]: every candidate pair's force, unscaled, into its
 //!    own slot of the pair buffer (history read, not written);
 //! 4. [`Engine::stability_sums`]: per particle at risk, its stability sum s_i
-//!    (`damping.rs`); whether any exceeds the limit;
+//!    and guard factors (`damping.rs`); whether any exceeds the limit (skipped
+//!    when no particle is at risk);
 //! 5. [`Engine::guard_and_commit`]: the few pairs whose s_i or s_j exceeds the
 //!    limit recomputed with scaled coefficients; the pair history committed;
 //! 6. [`Engine::gather_walls_and_kick`]: per particle, gravity + its pairs'
@@ -235,6 +238,35 @@ pub struct Workspace {
     /// `state.walls[i].len`, kept compact so that pass 6 skips the many
     /// particles with no facet contact without touching their history.
     wall_history_count: Vec<u8>,
+    /// The facets each particle can touch until the next refresh (a cache:
+    /// see [`FacetCandidates`]).
+    facets: FacetCandidates,
+}
+
+/// Facet candidates listed per particle, so that pass 1 tests a few
+/// triangles (none for the many particles far from every wall) instead of
+/// searching the mesh. A cache that changes no bit: `DrumMesh::contacts_among`
+/// gives what `DrumMesh::contacts` gives whenever the list holds every facet
+/// the sphere touches, which the margin guarantees. Refreshed at every
+/// neighbour build and whenever the drum has turned far enough since the last
+/// refresh; between two refreshes a particle moves at most one skin (half a
+/// skin on each side of its build position, or a rebuild follows and finds
+/// its facets again) and the drum turns it by at most half a skin, so the
+/// list is made with the reach r + 1.5 skin (plus 1 % of a skin for rounding).
+#[derive(Debug, Clone, Default)]
+struct FacetCandidates {
+    ids: Vec<[u16; MAX_WALL_HITS]>,
+    /// Number of valid `ids`, or [`FacetCandidates::SEARCH`] where more
+    /// facets are in reach than a list holds (the particle searches the mesh).
+    count: Vec<u8>,
+    /// Drum angle of the last refresh [rad]; `None` before the first.
+    angle: Option<f64>,
+}
+
+impl FacetCandidates {
+    const SEARCH: u8 = u8::MAX;
+    /// Reach beyond the radius, in skins.
+    const MARGIN_SKINS: f64 = 1.51;
 }
 
 /// A-priori stability shares and the particles they put at risk.
@@ -248,13 +280,28 @@ struct GuardTables {
     pair_share_max: Vec<f64>,
     /// The same for a pair of wet particles (with lubrication at contact).
     pair_share_max_wet: Vec<f64>,
-    /// Particles whose stability sum could exceed the limit with every
-    /// candidate pair of the current neighbour list touching (set at builds);
-    /// only these need their exact sum each step.
+    /// Per particle, the largest share its candidate pairs can add [kg],
+    /// every one of them touching (set at builds).
+    pair_bound: Vec<f64>,
+    /// Particles whose stability sum could exceed the limit this step: the
+    /// pair bound plus their facet contacts of this step (set in pass 1, and
+    /// after a build); only these need their exact sum.
     at_risk: Vec<bool>,
-    /// Whether any particle is at risk; when none is, the stability sums and
-    /// the rescale pass are skipped and the pass-3 history is final.
+    /// Whether any particle is at risk this step; when none is, the stability
+    /// sums and the rescale pass are skipped and the pass-3 history is final.
     any_at_risk: bool,
+    /// Some guard factor is not `UNSCALED` (reset before a step that skips
+    /// the sums).
+    factors_set: bool,
+}
+
+/// The a-priori test of `GuardTables::at_risk`: pair bound plus facet
+/// contacts over the mass, against the limit less a relative 1e-12, so that
+/// the rounding of a sum taken in another order can never hide a particle
+/// whose exact sum (`Engine::stability_sums`) exceeds the limit.
+#[inline]
+fn at_risk(pair_bound: f64, walls: u8, wall_share: f64, mass: f64) -> bool {
+    (pair_bound + walls as f64 * wall_share) / mass > damping::STABILITY_LIMIT * (1.0 - 1e-12)
 }
 
 #[derive(Clone)]
@@ -349,8 +396,10 @@ impl Engine {
             wall_spring_share: model.walls.iter().map(|l| l.max_spring_share(dt)).collect(),
             pair_share_max,
             pair_share_max_wet,
+            pair_bound: Vec::new(),
             at_risk: Vec::new(),
             any_at_risk: false,
+            factors_set: false,
         };
         let work = Workspace {
             guard_factor: vec![GuardScale::UNSCALED; n_particles],
@@ -415,6 +464,7 @@ impl Engine {
         let history = state.contacts.history.clone();
         let walls = state.walls.clone();
         self.detect_walls(state);
+        self.mark_at_risk(state);
         let _ = self.pair_forces(state);
         let exceeded = self.stability_sums(state);
         let _ = self.guard_and_commit(state, exceeded);
@@ -427,6 +477,66 @@ impl Engine {
     /// re-sorts the storage) as a freshly resumed run would.
     pub fn invalidate_neighbours(&mut self) {
         self.neighbours.reference.clear();
+        self.work.facets.angle = None;
+    }
+
+    /// Lists every particle's facet candidates at the current positions, in
+    /// the drum frame of the current step (see [`FacetCandidates`]).
+    fn refresh_facet_candidates(&mut self, state: &State) {
+        let (rot, _) = self.wall_frame(state);
+        let to_drum = rot.inverse();
+        let p = &state.particles;
+        let n = p.len();
+        let reach_extra = FacetCandidates::MARGIN_SKINS * self.params.skin;
+        let mesh = &self.mesh;
+        let facets = &mut self.work.facets;
+        facets.ids.resize(n, [0; MAX_WALL_HITS]);
+        facets.count.resize(n, 0);
+        facets
+            .ids
+            .par_iter_mut()
+            .with_min_len(MIN_TASK)
+            .zip(facets.count.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (ids, count))| {
+                let reach = p.radius[i] + reach_extra;
+                *count = match mesh.candidates(to_drum * p.position[i], reach, ids) {
+                    Some(k) => k as u8,
+                    None => FacetCandidates::SEARCH,
+                };
+            });
+        facets.angle = Some(state.drum_angle(self.params.drum.omega, self.params.dt));
+    }
+
+    /// Marks the particles at risk from the pair bounds and the facet
+    /// contacts found by `detect_walls` (pass 1 does this during a step).
+    fn mark_at_risk(&mut self, state: &State) {
+        let p = &state.particles;
+        let guard = &mut self.guard;
+        let (bound, walls, share) = (
+            &guard.pair_bound,
+            &self.work.wall_hit_count,
+            &guard.wall_share,
+        );
+        guard.at_risk = (0..p.len())
+            .into_par_iter()
+            .with_min_len(256)
+            .map(|i| at_risk(bound[i], walls[i], share[p.class[i] as usize], p.mass[i]))
+            .collect();
+        guard.any_at_risk = guard.at_risk.iter().any(|&r| r);
+    }
+
+    /// Whether the facet candidates must be listed again before this step's
+    /// pass 1: never listed, or the drum turned a particle on the rim by
+    /// more than half a skin since.
+    fn facet_candidates_stale(&self, state: &State) -> bool {
+        let Some(angle) = self.work.facets.angle else {
+            return true;
+        };
+        let turned = state.drum_angle(self.params.drum.omega, self.params.dt) - angle;
+        let rim = self.params.drum.radius + self.params.d_max;
+        self.work.facets.count.len() != state.particles.len()
+            || turned.abs() * rim > 0.5 * self.params.skin
     }
 
     fn wall_frame(&self, state: &State) -> (Rotation3<f64>, f64) {
@@ -441,6 +551,11 @@ impl Engine {
     /// contacts at the new position, and whether any particle moved more
     /// than half the skin since the last neighbour build.
     fn kick_drift_and_find_walls(&mut self, state: &mut State) -> bool {
+        // (The particles at risk of this step are marked on the way; a
+        // rebuild that follows marks them again in the new storage order.)
+        if self.facet_candidates_stale(state) {
+            self.refresh_facet_candidates(state);
+        }
         let dt = self.params.dt;
         let half = 0.5 * dt;
         let to_drum = self.wall_frame(state).0.inverse();
@@ -452,30 +567,53 @@ impl Engine {
         let work = &mut self.work;
         work.wall_hits.resize(n, [EMPTY_HIT; MAX_WALL_CONTACTS]);
         work.wall_hit_count.resize(n, 0);
+        let (candidates, candidate_count) = (&work.facets.ids, &work.facets.count);
+        let guard = &mut self.guard;
+        guard.at_risk.resize(n, false);
+        let (pair_bound, wall_share) = (&guard.pair_bound, &guard.wall_share);
+        let have_bounds = pair_bound.len() == n;
         let p = &mut state.particles;
         let radius = &p.radius;
         let chunk = chunk_len(n);
-        p.position
+        let (far, risky) = p
+            .position
             .par_chunks_mut(chunk)
             .zip(p.velocity.par_chunks_mut(chunk))
             .zip(p.angular_velocity.par_chunks_mut(chunk))
             .zip(work.wall_hits.par_chunks_mut(chunk))
             .zip(work.wall_hit_count.par_chunks_mut(chunk))
+            .zip(guard.at_risk.par_chunks_mut(chunk))
             .enumerate()
-            .map(|(c, ((((xs, vs), ws), hits), counts))| {
-                let mut far = !have_reference;
-                for (local, x) in xs.iter_mut().enumerate() {
-                    let i = c * chunk + local;
-                    let (v, w) = (&mut vs[local], &mut ws[local]);
-                    *v += p.force[i] * (half / p.mass[i]);
-                    *w += p.torque[i] * (half / p.inertia[i]);
-                    *x += *v * dt;
-                    counts[local] = mesh.contacts(to_drum * *x, radius[i], &mut hits[local]) as u8;
-                    far |= have_reference && (*x - reference[i]).norm_squared() > limit;
-                }
-                far
-            })
-            .reduce(|| false, |a, b| a || b)
+            .map(
+                |(c, (((((xs, vs), ws), hits), counts), risks))| -> (bool, bool) {
+                    let mut far = !have_reference || !have_bounds;
+                    let mut risky = false;
+                    for (local, x) in xs.iter_mut().enumerate() {
+                        let i = c * chunk + local;
+                        let (v, w) = (&mut vs[local], &mut ws[local]);
+                        *v += p.force[i] * (half / p.mass[i]);
+                        *w += p.torque[i] * (half / p.inertia[i]);
+                        *x += *v * dt;
+                        let k = candidate_count[i];
+                        counts[local] = if k == FacetCandidates::SEARCH {
+                            mesh.contacts(to_drum * *x, radius[i], &mut hits[local])
+                        } else {
+                            let ids = &candidates[i][..k as usize];
+                            mesh.contacts_among(to_drum * *x, radius[i], ids, &mut hits[local])
+                        } as u8;
+                        far |= have_reference && (*x - reference[i]).norm_squared() > limit;
+                        if have_bounds {
+                            let share = wall_share[p.class[i] as usize];
+                            risks[local] = at_risk(pair_bound[i], counts[local], share, p.mass[i]);
+                            risky |= risks[local];
+                        }
+                    }
+                    (far, risky)
+                },
+            )
+            .reduce(|| (false, false), |a, b| (a.0 || b.0, a.1 || b.1));
+        guard.any_at_risk = risky;
+        far
     }
 
     /// Finds every particle's facet contacts at the current positions (pass 1
@@ -509,8 +647,10 @@ impl Engine {
         state.particles.permute(&perm);
         state.walls = permuted(&state.walls, &perm);
         // Pass 1's facet contacts are found again in the new order (cheaper
-        // than moving them: most particles have none).
+        // than moving them: most particles have none), and the facet
+        // candidates listed from the new positions.
         self.detect_walls(state);
+        self.refresh_facet_candidates(state);
         let p = &state.particles;
         let nc = self.model.n_classes;
         let pairs = self
@@ -539,17 +679,13 @@ impl Engine {
         );
         let index = &self.neighbours.index;
         let guard = &mut self.guard;
-        let (wall_share, share_max, share_max_wet) = (
-            &guard.wall_share,
-            &guard.pair_share_max,
-            &guard.pair_share_max_wet,
-        );
-        guard.at_risk = (0..p.len())
+        let (share_max, share_max_wet) = (&guard.pair_share_max, &guard.pair_share_max_wet);
+        guard.pair_bound = (0..p.len())
             .into_par_iter()
             .with_min_len(256)
             .map(|i| {
                 let ci = p.class[i] as usize;
-                let mut bound = MAX_WALL_CONTACTS as f64 * wall_share[ci];
+                let mut bound = 0.0;
                 for &e in &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize] {
                     let [a, b] = pairs[(e & !SECOND) as usize];
                     let other = (if e & SECOND != 0 { a } else { b }) as usize;
@@ -560,16 +696,10 @@ impl Engine {
                     };
                     bound += table[ci * nc + p.class[other] as usize];
                 }
-                bound / p.mass[i] > damping::STABILITY_LIMIT
+                bound
             })
             .collect();
-        guard.any_at_risk = guard.at_risk.iter().any(|&r| r);
-        if !guard.any_at_risk {
-            self.work
-                .guard_factor
-                .iter_mut()
-                .for_each(|f| *f = GuardScale::UNSCALED);
-        }
+        self.mark_at_risk(state);
         state.contacts.pairs = pairs;
         state.contacts.history = history;
         self.work.wall_history_count = state.walls.iter().map(|w| w.len).collect();
@@ -651,6 +781,12 @@ impl Engine {
         let work = &mut self.work;
         work.guard_factor.resize(n, GuardScale::UNSCALED);
         if self.damping_treatment != DampingTreatment::Stable || !self.guard.any_at_risk {
+            if self.guard.factors_set {
+                work.guard_factor
+                    .iter_mut()
+                    .for_each(|f| *f = GuardScale::UNSCALED);
+                self.guard.factors_set = false;
+            }
             return false;
         }
         let mode = self.guard_mode;
@@ -661,7 +797,8 @@ impl Engine {
             (&self.guard.wall_share, &self.guard.wall_spring_share);
         let at_risk = &self.guard.at_risk;
         let counts = &work.wall_hit_count;
-        work.guard_factor
+        let exceeded = work
+            .guard_factor
             .par_iter_mut()
             .with_min_len(MIN_TASK)
             .enumerate()
@@ -691,7 +828,9 @@ impl Engine {
                 *factor = damping::particle_factors(mode, s, k);
                 s > damping::STABILITY_LIMIT
             })
-            .reduce(|| false, |a, b| a || b)
+            .reduce(|| false, |a, b| a || b);
+        self.guard.factors_set = exceeded;
+        exceeded
     }
 
     /// Pass 5: where a stability sum exceeds its limit, the pair is
