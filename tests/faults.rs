@@ -468,6 +468,62 @@ fn a_deadline_stops_with_a_checkpoint_that_resumes_bitwise() {
     assert_eq!(resumed.final_hash, truth.final_hash);
 }
 
+/// `resume --guard`: the checkpoint's own guard is no change (bitwise),
+/// another is recorded in the log and config.toml, and an unknown name is
+/// refused in one line naming the option, the value and the allowed names.
+#[test]
+fn resume_with_another_guard_is_recorded_and_a_bad_name_refused() {
+    let dir = Scratch::new("faults", "guard");
+    let cfg = write_config(&dir, &small());
+    let run = dir.join("run");
+    let o = drum(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+        "--checkpoint-every",
+        "20000steps",
+    ]);
+    let truth = final_hash(&o);
+    let ckpt = newest_checkpoint(&run).unwrap();
+    let c = ckpt.to_str().unwrap();
+    let resume = |guard: &str, out: &str| {
+        drum(&[
+            "resume",
+            c,
+            "--guard",
+            guard,
+            "--out",
+            dir.join(out).to_str().unwrap(),
+        ])
+    };
+    let same = resume("uniform", "same");
+    assert_eq!(final_hash(&same), truth, "{}", stderr(&same));
+    let other = resume("dashpots_first", "other");
+    assert!(other.status.success(), "{}", stderr(&other));
+    let log = std::fs::read_to_string(dir.join("other").join("log.txt")).unwrap();
+    assert!(
+        log.contains("stability guard changed on resume: time.guard uniform -> dashpots_first"),
+        "{log}"
+    );
+    let recorded = drum::config::load_file(&dir.join("other").join("config.toml")).unwrap();
+    assert_eq!(
+        recorded.time.guard,
+        drum::config::schema::GuardMode::DashpotsFirst
+    );
+    let bad = resume("softest", "bad");
+    assert_eq!(bad.status.code(), Some(2));
+    let err = stderr(&bad);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("`--guard`")
+            && err.contains("\"softest\"")
+            && err.contains("\"dashpots_first\""),
+        "{err}"
+    );
+    assert!(!dir.join("bad").exists());
+}
+
 /// `resume --dt`: the checkpoint's own dt is no change (bitwise), another dt
 /// is recorded in the log and config.toml and keeps time continuous.
 #[test]
