@@ -468,13 +468,10 @@ fn a_deadline_stops_with_a_checkpoint_that_resumes_bitwise() {
     assert_eq!(resumed.final_hash, truth.final_hash);
 }
 
-/// `resume --guard`: the checkpoint's own guard is no change (bitwise),
-/// another is recorded in the log and config.toml, and an unknown name is
-/// refused in one line naming the option, the value and the allowed names.
-#[test]
-fn resume_with_another_guard_is_recorded_and_a_bad_name_refused() {
-    let dir = Scratch::new("faults", "guard");
-    let cfg = write_config(&dir, &small());
+/// Runs `small()` in `dir/run` with a checkpoint every 20000 steps: its final
+/// hash and its newest checkpoint (for the resume-with-a-change tests).
+fn small_run_and_its_newest_checkpoint(dir: &Path) -> (String, PathBuf) {
+    let cfg = write_config(dir, &small());
     let run = dir.join("run");
     let o = drum(&[
         "run",
@@ -484,8 +481,16 @@ fn resume_with_another_guard_is_recorded_and_a_bad_name_refused() {
         "--checkpoint-every",
         "20000steps",
     ]);
-    let truth = final_hash(&o);
-    let ckpt = newest_checkpoint(&run).unwrap();
+    (final_hash(&o), newest_checkpoint(&run).unwrap())
+}
+
+/// `resume --guard`: the checkpoint's own guard is no change (bitwise),
+/// another is recorded in the log and config.toml, and an unknown name is
+/// refused in one line naming the option, the value and the allowed names.
+#[test]
+fn resume_with_another_guard_is_recorded_and_a_bad_name_refused() {
+    let dir = Scratch::new("faults", "guard");
+    let (truth, ckpt) = small_run_and_its_newest_checkpoint(&dir);
     let c = ckpt.to_str().unwrap();
     let resume = |guard: &str, out: &str| {
         drum(&[
@@ -529,18 +534,7 @@ fn resume_with_another_guard_is_recorded_and_a_bad_name_refused() {
 #[test]
 fn resume_at_another_time_step_is_recorded_and_the_same_one_is_no_change() {
     let dir = Scratch::new("faults", "dt");
-    let cfg = write_config(&dir, &small());
-    let run = dir.join("run");
-    let o = drum(&[
-        "run",
-        cfg.to_str().unwrap(),
-        "--out",
-        run.to_str().unwrap(),
-        "--checkpoint-every",
-        "20000steps",
-    ]);
-    let truth = final_hash(&o);
-    let ckpt = newest_checkpoint(&run).unwrap();
+    let (truth, ckpt) = small_run_and_its_newest_checkpoint(&dir);
     let c = ckpt.to_str().unwrap();
     let dt = drum::config::resolve(&small()).unwrap().dt;
     let same = dir.join("same");
