@@ -141,7 +141,7 @@ pub fn particle_factors(mode: GuardMode, s: f64, k: f64) -> GuardScale {
         GuardMode::Uniform
     };
     match mode {
-        GuardMode::Uniform => GuardScale::uniform(STABILITY_LIMIT / s),
+        GuardMode::Uniform => GuardScale::uniform(guard_scale(s, 0.0)),
         GuardMode::DashpotsFirst => {
             // D' = min(D, max(L - K, L / 2)), K' = L - D', in two cases so
             // that a spring that fits is not scaled by a rounding error.

@@ -267,6 +267,18 @@ impl FacetCandidates {
     const SEARCH: u8 = u8::MAX;
     /// Reach beyond the radius, in skins.
     const MARGIN_SKINS: f64 = 1.51;
+
+    /// Particle `i`'s facet contacts at drum-frame position `q`: among its
+    /// listed candidates, or by searching the mesh where its list overflowed.
+    #[inline]
+    fn contacts(&self, mesh: &DrumMesh, i: usize, q: Vec3, r: f64, out: &mut [FacetHit]) -> u8 {
+        let k = self.count[i];
+        (if k == Self::SEARCH {
+            mesh.contacts(q, r, out)
+        } else {
+            mesh.contacts_among(q, r, &self.ids[i][..k as usize], out)
+        }) as u8
+    }
 }
 
 /// A-priori stability shares and the particles they put at risk.
@@ -463,8 +475,7 @@ impl Engine {
         self.rebuild_neighbours(state);
         let history = state.contacts.history.clone();
         let walls = state.walls.clone();
-        self.detect_walls(state);
-        self.mark_at_risk(state);
+        // (The rebuild found the facet contacts and the particles at risk.)
         let _ = self.pair_forces(state);
         let exceeded = self.stability_sums(state);
         let _ = self.guard_and_commit(state, exceeded);
@@ -567,7 +578,7 @@ impl Engine {
         let work = &mut self.work;
         work.wall_hits.resize(n, [EMPTY_HIT; MAX_WALL_CONTACTS]);
         work.wall_hit_count.resize(n, 0);
-        let (candidates, candidate_count) = (&work.facets.ids, &work.facets.count);
+        let facets = &work.facets;
         let guard = &mut self.guard;
         guard.at_risk.resize(n, false);
         let (pair_bound, wall_share) = (&guard.pair_bound, &guard.wall_share);
@@ -594,13 +605,8 @@ impl Engine {
                         *v += p.force[i] * (half / p.mass[i]);
                         *w += p.torque[i] * (half / p.inertia[i]);
                         *x += *v * dt;
-                        let k = candidate_count[i];
-                        counts[local] = if k == FacetCandidates::SEARCH {
-                            mesh.contacts(to_drum * *x, radius[i], &mut hits[local])
-                        } else {
-                            let ids = &candidates[i][..k as usize];
-                            mesh.contacts_among(to_drum * *x, radius[i], ids, &mut hits[local])
-                        } as u8;
+                        counts[local] =
+                            facets.contacts(mesh, i, to_drum * *x, radius[i], &mut hits[local]);
                         far |= have_reference && (*x - reference[i]).norm_squared() > limit;
                         if have_bounds {
                             let share = wall_share[p.class[i] as usize];
@@ -617,7 +623,8 @@ impl Engine {
     }
 
     /// Finds every particle's facet contacts at the current positions (pass 1
-    /// does this during a step).
+    /// does this during a step), among the candidates just listed by
+    /// `refresh_facet_candidates` for these positions.
     fn detect_walls(&mut self, state: &State) {
         let to_drum = self.wall_frame(state).0.inverse();
         let p = &state.particles;
@@ -625,14 +632,14 @@ impl Engine {
         let work = &mut self.work;
         work.wall_hits.resize(n, [EMPTY_HIT; MAX_WALL_CONTACTS]);
         work.wall_hit_count.resize(n, 0);
-        let mesh = &self.mesh;
+        let (mesh, facets) = (&self.mesh, &work.facets);
         work.wall_hits
             .par_iter_mut()
             .with_min_len(MIN_TASK)
             .zip(work.wall_hit_count.par_iter_mut())
             .enumerate()
             .for_each(|(i, (hits, count))| {
-                *count = mesh.contacts(to_drum * p.position[i], p.radius[i], hits) as u8;
+                *count = facets.contacts(mesh, i, to_drum * p.position[i], p.radius[i], hits);
             });
     }
 
@@ -646,11 +653,11 @@ impl Engine {
             .spatial_order(&state.particles.position, &state.particles.id);
         state.particles.permute(&perm);
         state.walls = permuted(&state.walls, &perm);
-        // Pass 1's facet contacts are found again in the new order (cheaper
-        // than moving them: most particles have none), and the facet
-        // candidates listed from the new positions.
-        self.detect_walls(state);
+        // The facet candidates are listed from the new positions and pass
+        // 1's facet contacts found again among them in the new order
+        // (cheaper than moving them: most particles have none).
         self.refresh_facet_candidates(state);
+        self.detect_walls(state);
         let p = &state.particles;
         let nc = self.model.n_classes;
         let pairs = self
