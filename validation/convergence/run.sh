@@ -5,8 +5,8 @@
 # state at dt = 1e-7, 5e-8, 2.5e-8 s and t_c/20 for two wet rotations
 # (`drum resume --dt`), checkpointing every rotation.
 #
-# Idempotent and resumable: a branch whose summary reaches rotation 6 is
-# skipped; an interrupted one resumes from its newest checkpoint. Everything is
+# Idempotent and resumable: a branch whose summary reaches rotation 6 (in
+# WORK_DIR, or already copied to the results directory) is skipped; an interrupted one resumes from its newest checkpoint. Everything is
 # re-creatable from the preset and the seed, so a new machine just runs this
 # again. Only the small per-branch summaries are copied into
 # validation/convergence/results/ (commit those, never checkpoints).
@@ -78,11 +78,21 @@ run_branch() {
   fi
 }
 
+# True when the committed result for (seed, dt) already reaches the wet end:
+# a new machine has no work directory, and those branches need no rerun.
+committed() {
+  local f=$RESULTS/summary_seed$1_dt$2.csv
+  [ -f "$f" ] && awk -F, -v r="$WET_END" 'NR > 1 && $1 + 0 > r - 0.01 {found = 1} END {exit !found}' "$f"
+}
+
 for seed in $SEEDS; do
+  todo=""
+  for dt in $DTS; do committed "$seed" "$dt" || todo="$todo $dt"; done
+  if [ -z "$todo" ]; then echo "seed $seed: every branch committed"; continue; fi
   base=$WORK/base_s$seed
   run_branch "$base" 4 run --preset paper --seed "$seed" --rotations 4
   wet_ckpt=$(find "$base" -path '*/checkpoints/rot_0004.h5' | head -1)
-  for dt in $DTS; do
+  for dt in $todo; do
     branch=$WORK/s${seed}_dt$dt
     if ! finished "$branch" "$WET_END" >/dev/null; then
       if [ -z "$(newest_checkpoint "$branch")" ]; then
