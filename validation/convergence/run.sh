@@ -11,7 +11,16 @@
 # again. Only the small per-branch summaries are copied into
 # validation/convergence/results/ (commit those, never checkpoints).
 #
+# A study outlasts a session, and a new session may be a new machine: the
+# wetting checkpoints and the newest checkpoint of every unfinished branch can
+# be saved into the repository (validation/convergence/state/, about 1 MB
+# each; `run.sh --save-state WORK_DIR [SEEDS...]`, then commit), and a run on
+# a machine whose WORK_DIR lacks them starts from there. They are inputs that
+# can be re-created from the preset and the seed, saved only because
+# re-creating them costs hours.
+#
 # usage: validation/convergence/run.sh [WORK_DIR] [SEEDS...]
+#        validation/convergence/run.sh --save-state [WORK_DIR] [SEEDS...]
 #   WORK_DIR default /work/bg/conv; SEEDS default "1 2 3"
 #   DRUM=path/to/drum (default target/release/drum), THREADS (default 1), NICE (default 19)
 #   GUARD=uniform|dashpots_first: the branches continue with this stability
@@ -19,6 +28,8 @@
 #   summaries go to results/guard-$GUARD/ (the uniform study's stay in results/)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+SAVE_STATE=false
+if [ "${1:-}" = --save-state ]; then SAVE_STATE=true; shift; fi
 WORK=${1:-/work/bg/conv}
 shift || true
 SEEDS=${*:-1 2 3}
@@ -28,6 +39,7 @@ NICE=${NICE:-19}
 GUARD=${GUARD:-}
 RESULTS=validation/convergence/results${GUARD:+/guard-$GUARD}
 GUARD_ARGS=${GUARD:+--guard $GUARD}
+STATE=validation/convergence/state${GUARD:+/guard-$GUARD}
 mkdir -p "$WORK" "$RESULTS"
 # t_c of the smallest pair of the paper preset, from drum itself.
 TC=$("$DRUM" config --preset paper | awk -F' = ' '/^collision_time_min/ && !seen {print $2; seen = 1}')
@@ -57,19 +69,35 @@ newest_checkpoint() {
   [ -d "$1" ] || return 0
   local f best="" best_step=-1 step
   for f in $(find "$1" -path '*/checkpoints/*.h5'); do
-    step=$("$DRUM" inspect "$f" 2>/dev/null | awk '/^step: / && !seen {print $2; seen = 1}') || continue
-    if [ -n "$step" ] && [ "$step" -gt "$best_step" ]; then best=$f; best_step=$step; fi
+    step=$(step_of "$f")
+    if [ "$step" -gt "$best_step" ]; then best=$f; best_step=$step; fi
   done
   echo "$best"
 }
 
-# run_branch DIR UNTIL START_ARGS...: runs (or resumes) until rotation UNTIL.
+# The simulated step of checkpoint FILE (-1 when unreadable).
+step_of() {
+  local s
+  s=$("$DRUM" inspect "$1" 2>/dev/null | awk '/^step: / && !seen {print $2; seen = 1}') || true
+  echo "${s:--1}"
+}
+
+# run_branch DIR UNTIL START_ARGS...: runs (or resumes) until rotation UNTIL;
+# with no checkpoint of its own in DIR, from the saved state of the branch
+# (STATE/<basename DIR>.h5) if there is one.
 run_branch() {
   local dir=$1 until=$2; shift 2
   if finished "$dir" "$until" >/dev/null; then return 0; fi
-  local ckpt
+  local ckpt saved=$STATE/$(basename "$dir").h5
   ckpt=$(newest_checkpoint "$dir")
-  if [ -n "$ckpt" ]; then
+  if [ -n "$ckpt" ] && [ -f "$saved" ] && [ "$(step_of "$saved")" -gt "$(step_of "$ckpt")" ]; then
+    ckpt=""  # the saved state is further on
+  fi
+  if [ -z "$ckpt" ] && [ -f "$saved" ]; then
+    echo "$(date -u +%FT%TZ) resume saved state $saved (step $(step_of "$saved")) -> rotation $until"
+    nice -n "$NICE" "$DRUM" resume "$saved" --until-rotation "$until" --threads "$THREADS" \
+      --out "$dir/resumed-from-saved-state" --force > "$dir.saved.log" 2>&1
+  elif [ -n "$ckpt" ]; then
     echo "$(date -u +%FT%TZ) resume $ckpt -> rotation $until"
     nice -n "$NICE" "$DRUM" resume "$ckpt" --until-rotation "$until" --threads "$THREADS" --force > "$dir.resume.log" 2>&1
   else
@@ -90,12 +118,30 @@ for seed in $SEEDS; do
   for dt in $DTS; do committed "$seed" "$dt" || todo="$todo $dt"; done
   if [ -z "$todo" ]; then echo "seed $seed: every branch committed"; continue; fi
   base=$WORK/base_s$seed
-  run_branch "$base" 4 run --preset paper --seed "$seed" --rotations 4
-  wet_ckpt=$(find "$base" -path '*/checkpoints/rot_0004.h5' | head -1)
+  wet_ckpt=$(find "$base" -path '*/checkpoints/rot_0004.h5' 2>/dev/null | head -1)
+  if $SAVE_STATE; then
+    mkdir -p "$STATE"
+    [ -n "$wet_ckpt" ] && cp "$wet_ckpt" "$STATE/base_s${seed}_rot0004.h5" && echo "saved $wet_ckpt"
+    for dt in $todo; do
+      ckpt=$(newest_checkpoint "$WORK/s${seed}_dt$dt")
+      if [ -n "$ckpt" ]; then
+        cp "$ckpt" "$STATE/s${seed}_dt$dt.h5"
+        echo "saved $ckpt (step $(step_of "$ckpt"))"
+      fi
+    done
+    continue
+  fi
+  if [ -z "$wet_ckpt" ] && [ -f "$STATE/base_s${seed}_rot0004.h5" ]; then
+    wet_ckpt=$STATE/base_s${seed}_rot0004.h5
+    echo "$(date -u +%FT%TZ) seed $seed: wetting state from $wet_ckpt"
+  else
+    run_branch "$base" 4 run --preset paper --seed "$seed" --rotations 4
+    wet_ckpt=$(find "$base" -path '*/checkpoints/rot_0004.h5' | head -1)
+  fi
   for dt in $todo; do
     branch=$WORK/s${seed}_dt$dt
     if ! finished "$branch" "$WET_END" >/dev/null; then
-      if [ -z "$(newest_checkpoint "$branch")" ]; then
+      if [ -z "$(newest_checkpoint "$branch")" ] && [ ! -f "$STATE/s${seed}_dt$dt.h5" ]; then
         echo "$(date -u +%FT%TZ) branch $branch from $wet_ckpt ${GUARD_ARGS}"
         # shellcheck disable=SC2086
         nice -n "$NICE" "$DRUM" resume "$wet_ckpt" --dt "$dt" $GUARD_ARGS --until-rotation "$WET_END" \
