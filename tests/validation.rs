@@ -1,6 +1,7 @@
 //! The validation suite's own guarantees: every reference file names the
 //! script that made it and that script is in the repository; every case file
-//! parses and its references exist; `drum validate --quick` passes; a case
+//! parses and its references exist; the convergence case judges the `paper`
+//! preset's own dt; `drum validate --quick` passes; a case
 //! whose reference is wrong fails; one-sided tolerances judge a value one
 //! step past or one step short of its range as failing; `drum pair` writes
 //! its series and refuses bad input cleanly.
@@ -83,7 +84,28 @@ fn every_case_parses_and_its_references_exist() {
             }
         }
     }
-    assert_eq!(tiers.len(), 3, "tiers present: {tiers:?}");
+    assert_eq!(tiers.len(), 4, "tiers present: {tiers:?}");
+}
+
+/// The convergence case checks the claim that matters: that the `paper`
+/// preset's own dt is converged. When the preset's dt changes, so must the
+/// claim (and the case then judges the new dt).
+#[test]
+fn the_convergence_case_claims_the_paper_presets_dt() {
+    let case = Case::read(&root().join("validation/cases/convergence/paper_dt.toml")).unwrap();
+    let spec = case.dt_convergence.as_ref().unwrap();
+    let dt = drum::config::preset("paper")
+        .unwrap()
+        .time
+        .dt
+        .expect("the paper preset states its dt");
+    assert!(
+        spec.dts.iter().any(|d| d.parse::<f64>().unwrap() == dt),
+        "the study has no branch at the preset's dt {dt:e}"
+    );
+    for check in &case.checks {
+        assert_eq!(check.reference_value, Some(dt), "{}", check.quantity);
+    }
 }
 
 #[test]

@@ -16,6 +16,8 @@ pub enum Tier {
     CrossCode,
     /// Against this code itself: resumed and re-threaded runs.
     Replay,
+    /// Against this code at finer time steps (committed branch summaries).
+    Convergence,
 }
 
 impl Tier {
@@ -24,6 +26,7 @@ impl Tier {
             Tier::Analytic => "analytic",
             Tier::CrossCode => "cross-code",
             Tier::Replay => "replay",
+            Tier::Convergence => "convergence",
         }
     }
 }
@@ -39,6 +42,7 @@ pub struct Case {
     pub growth_fit: Option<GrowthFitSpec>,
     pub drum_surface_angle: Option<DrumAngleSpec>,
     pub replay: Option<ReplaySpec>,
+    pub dt_convergence: Option<super::convergence::DtConvergenceSpec>,
     #[serde(rename = "check")]
     pub checks: Vec<Check>,
 }
@@ -98,6 +102,9 @@ pub enum Compare {
     Curve,
     /// Means over seeds, within `tolerance` standard errors of their difference.
     SeedMeans,
+    /// A convergence case: the dt `reference_value` and every finer one
+    /// within `tolerance` standard errors of the finest dt's seed mean.
+    DtConverged,
 }
 
 /// How a scalar check's `tolerance` bounds ours - reference.
@@ -199,10 +206,11 @@ impl Case {
             case.growth_fit.is_some(),
             case.drum_surface_angle.is_some(),
             case.replay.is_some(),
+            case.dt_convergence.is_some(),
         ];
         if scenarios.iter().filter(|&&s| s).count() != 1 {
             return Err(format!(
-                "{}: a case has exactly one of [pair], [growth_fit], [drum_surface_angle], [replay]",
+                "{}: a case has exactly one of [pair], [growth_fit], [drum_surface_angle], [replay], [dt_convergence]",
                 path.display()
             ));
         }

@@ -4,6 +4,7 @@
 //! uninterrupted run) within the tolerance the case states.
 
 pub mod case;
+pub mod convergence;
 pub mod drum_angle;
 pub mod measure;
 pub mod reference;
@@ -63,6 +64,8 @@ enum Measured {
     Scalars(Vec<(String, f64)>),
     /// Per-seed values of each quantity.
     Seeds(Vec<(String, Vec<f64>)>),
+    /// A time-step convergence study.
+    Study(convergence::Study),
 }
 
 /// Runs one case file. `root` is the repository root (reference paths are
@@ -180,6 +183,9 @@ fn measure_case(case: &Case, root: &Path, work: &Path) -> Result<Measured, Strin
             ("thread_hash_mismatches".into(), o.thread_mismatches as f64),
         ]));
     }
+    if let Some(spec) = &case.dt_convergence {
+        return Ok(Measured::Study(convergence::read_study(spec, root)?));
+    }
     Err("the case has no scenario".into())
 }
 
@@ -254,6 +260,9 @@ fn check(
                 Measured::Series(s) => measure::series_scalar(s, &c.quantity)?,
                 Measured::Scalars(s) => lookup(s, &c.quantity)?,
                 Measured::Seeds(_) => unreachable!("matched above"),
+                Measured::Study(_) => {
+                    return Err("a convergence case checks with compare = \"dt_converged\"".into())
+                }
             };
             let reference = match (c.reference_value, refs.first()) {
                 (Some(v), _) => v,
@@ -314,6 +323,52 @@ fn check(
                 m_b,
                 (-c.tolerance * se, c.tolerance * se),
                 format!("{} std. errors", c.tolerance),
+            )
+        }
+        (Compare::DtConverged, Measured::Study(study)) => {
+            let claim = c
+                .reference_value
+                .ok_or("a dt_converged check needs `reference_value`, the dt claimed converged")?;
+            let dts: Vec<f64> = study
+                .dts
+                .iter()
+                .map(|d| d.parse::<f64>().map_err(|e| format!("dt {d:?}: {e}")))
+                .collect::<Result<_, _>>()?;
+            if !dts.iter().any(|&d| (d - claim).abs() <= 1e-6 * claim) {
+                return Err(format!(
+                    "check {:?}: `reference_value` {claim:e} is not one of the study's dts [{}]",
+                    c.quantity,
+                    study.dts.join(", ")
+                ));
+            }
+            let conv = study.convergence(&c.quantity, c.tolerance)?;
+            let cells: Vec<String> = study
+                .dts
+                .iter()
+                .zip(conv.by_dt.iter().zip(&conv.within))
+                .map(|(dt, (&(m, se), &ok))| {
+                    format!(
+                        "{dt} s: {m:.4e} ± {se:.2e}{}",
+                        if ok { "" } else { " (outside)" }
+                    )
+                })
+                .collect();
+            detail.push_str(&format!(
+                "; seed mean ± standard error per dt ({} seeds; the last is the finest): {}; cost per wet rotation: {}",
+                study.seeds(),
+                cells.join(", "),
+                study.cost_text()
+            ));
+            // Converged dt >= claimed dt, with a relative slack for the
+            // spelling of the dts in file names.
+            (
+                dts[conv.converged_from],
+                claim,
+                (-1e-6 * claim, f64::INFINITY),
+                format!(
+                    "coarsest dt with it and all finer within {} std. errors of the finest",
+                    c.tolerance
+                ),
             )
         }
         (kind, _) => return Err(format!("compare = {kind:?} does not fit this scenario")),
