@@ -268,17 +268,35 @@ impl FacetCandidates {
     /// Reach beyond the radius, in skins.
     const MARGIN_SKINS: f64 = 1.51;
 
-    /// Particle `i`'s facet contacts at drum-frame position `q`: among its
-    /// listed candidates, or by searching the mesh where its list overflowed.
+    /// Particle `i`'s facet contacts at lab-frame position `x` (`to_drum`
+    /// turns it into the drum frame): among its listed candidates, or by
+    /// searching the mesh where its list overflowed. Most particles list
+    /// none and skip the rotation.
     #[inline]
-    fn contacts(&self, mesh: &DrumMesh, i: usize, q: Vec3, r: f64, out: &mut [FacetHit]) -> u8 {
+    fn contacts(
+        &self,
+        mesh: &DrumMesh,
+        i: usize,
+        to_drum: &Rotation3<f64>,
+        x: Vec3,
+        r: f64,
+        out: &mut [FacetHit],
+    ) -> u8 {
         let k = self.count[i];
-        (if k == Self::SEARCH {
-            mesh.contacts(q, r, out)
-        } else {
-            mesh.contacts_among(q, r, &self.ids[i][..k as usize], out)
+        (match k {
+            0 => 0,
+            Self::SEARCH => mesh.contacts(to_drum * x, r, out),
+            _ => mesh.contacts_among(to_drum * x, r, &self.ids[i][..k as usize], out),
         }) as u8
     }
+}
+
+/// `v`, or -v when `negate`, without a branch: the sign bits flipped, which
+/// is exactly -v (and so bitwise what v x -1 was, which this replaced).
+#[inline(always)]
+fn negated_if(v: Vec3, negate: bool) -> Vec3 {
+    let mask = u64::from(negate) << 63;
+    v.map(|c| f64::from_bits(c.to_bits() ^ mask))
 }
 
 /// A-priori stability shares and the particles they put at risk.
@@ -606,7 +624,7 @@ impl Engine {
                         *w += p.torque[i] * (half / p.inertia[i]);
                         *x += *v * dt;
                         counts[local] =
-                            facets.contacts(mesh, i, to_drum * *x, radius[i], &mut hits[local]);
+                            facets.contacts(mesh, i, &to_drum, *x, radius[i], &mut hits[local]);
                         far |= have_reference && (*x - reference[i]).norm_squared() > limit;
                         if have_bounds {
                             let share = wall_share[p.class[i] as usize];
@@ -639,7 +657,7 @@ impl Engine {
             .zip(work.wall_hit_count.par_iter_mut())
             .enumerate()
             .for_each(|(i, (hits, count))| {
-                *count = facets.contacts(mesh, i, to_drum * p.position[i], p.radius[i], hits);
+                *count = facets.contacts(mesh, i, &to_drum, p.position[i], p.radius[i], hits);
             });
     }
 
@@ -929,10 +947,8 @@ impl Engine {
                             &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize]
                         {
                             let pf = &buffer[(e & !SECOND) as usize];
-                            // +f on the pair's first particle, -f on its second;
-                            // adding -1 x f is bitwise the same as subtracting f.
-                            let sign = 1.0 - 2.0 * f64::from(e >> 31);
-                            force += pf.force * sign;
+                            // +f on the pair's first particle, -f on its second.
+                            force += negated_if(pf.force, e & SECOND != 0);
                             torque -= pf.n_cross_ft * r;
                         }
                         let hit_count = wall_hit_count[i] as usize;
