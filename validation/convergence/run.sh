@@ -95,14 +95,17 @@ run_branch() {
   fi
   if [ -z "$ckpt" ] && [ -f "$saved" ]; then
     echo "$(date -u +%FT%TZ) resume saved state $saved (step $(step_of "$saved")) -> rotation $until"
-    nice -n "$NICE" "$DRUM" resume "$saved" --until-rotation "$until" --threads "$THREADS" \
+    nice -n "$NICE" "$DRUM" resume "$saved" --until-rotation "$until" --threads "$THREADS" --yes \
       --out "$dir/resumed-from-saved-state" --force > "$dir.saved.log" 2>&1
   elif [ -n "$ckpt" ]; then
     echo "$(date -u +%FT%TZ) resume $ckpt -> rotation $until"
-    nice -n "$NICE" "$DRUM" resume "$ckpt" --until-rotation "$until" --threads "$THREADS" --force > "$dir.resume.log" 2>&1
-  else
+    nice -n "$NICE" "$DRUM" resume "$ckpt" --until-rotation "$until" --threads "$THREADS" --yes --force > "$dir.resume.log" 2>&1
+  elif [ $# -gt 0 ]; then
     echo "$(date -u +%FT%TZ) start $dir -> rotation $until: $*"
-    nice -n "$NICE" "$DRUM" "$@" --threads "$THREADS" --checkpoint-every 1rot --out "$dir" --force > "$dir.log" 2>&1
+    nice -n "$NICE" "$DRUM" "$@" --threads "$THREADS" --yes --checkpoint-every 1rot --out "$dir" --force > "$dir.log" 2>&1
+  else
+    echo "$(date -u +%FT%TZ) $dir: nothing to resume and no way to start it" >&2
+    return 1
   fi
 }
 
@@ -145,9 +148,13 @@ for seed in $SEEDS; do
         echo "$(date -u +%FT%TZ) branch $branch from $wet_ckpt ${GUARD_ARGS}"
         # shellcheck disable=SC2086
         nice -n "$NICE" "$DRUM" resume "$wet_ckpt" --dt "$dt" $GUARD_ARGS --until-rotation "$WET_END" \
-          --threads "$THREADS" --checkpoint-every "$(cadence "$dt")" --out "$branch" --force > "$branch.log" 2>&1 || true
+          --threads "$THREADS" --yes --checkpoint-every "$(cadence "$dt")" --out "$branch" --force > "$branch.log" 2>&1 ||
+          echo "$(date -u +%FT%TZ) branch $branch stopped: $(tail -n 1 "$branch.log")"
       fi
-      run_branch "$branch" "$WET_END"
+      if ! run_branch "$branch" "$WET_END"; then
+        echo "$(date -u +%FT%TZ) seed $seed dt $dt: not finished, going on" >&2
+        continue
+      fi
     fi
     f=$(finished "$branch" "$WET_END")
     cp "$f" "$RESULTS/summary_seed${seed}_dt${dt}.csv"
