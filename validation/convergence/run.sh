@@ -40,6 +40,10 @@ GUARD=${GUARD:-}
 RESULTS=validation/convergence/results${GUARD:+/guard-$GUARD}
 GUARD_ARGS=${GUARD:+--guard $GUARD}
 STATE=validation/convergence/state${GUARD:+/guard-$GUARD}
+# With the kernel's autogroup scheduling, `nice` ranks processes only within
+# their session: a lane started with setsid would take an equal share from a
+# build or a benchmark in another session. Niceness of the whole group too.
+if [ -w /proc/self/autogroup ]; then echo "$NICE" > /proc/self/autogroup 2>/dev/null || true; fi
 mkdir -p "$WORK" "$RESULTS"
 # t_c of the smallest pair of the paper preset, from drum itself.
 TC=$("$DRUM" config --preset paper | awk -F' = ' '/^collision_time_min/ && !seen {print $2; seen = 1}')
