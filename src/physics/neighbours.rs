@@ -69,22 +69,27 @@ impl NeighbourList {
         })
     }
 
-    /// Storage order for a build: particles sorted by cell (z, y, x), by id
-    /// inside a cell. Depends only on positions and ids, never on the current
-    /// storage order. Returns `perm`, new index k holding old index `perm[k]`.
+    /// Storage order for a build: particles sorted by the Morton (Z-order)
+    /// index of their cell, by id inside a cell. Cells close in space are
+    /// then close in storage in all three directions, where a row-major
+    /// order (z, y, x) puts a particle's neighbours in the next z-plane a
+    /// whole plane of particles away (about 30,000 in the 100,000-particle
+    /// drum, out of the core's cache). Depends only on positions and ids,
+    /// never on the current storage order, and changes no bit of the state:
+    /// forces are summed by partner id, observables in id order. Returns
+    /// `perm`, new index k holding old index `perm[k]`.
     pub fn spatial_order(&self, positions: &[Vec3], id: &[u32]) -> Vec<u32> {
-        let [nx, ny, _] = self.dims;
         let mut by_id = vec![0u32; id.len()];
         for (k, &i) in id.iter().enumerate() {
             by_id[i as usize] = k as u32;
         }
-        let mut keyed: Vec<(usize, u32, u32)> = by_id
+        let mut keyed: Vec<(u64, u32, u32)> = by_id
             .par_iter()
             .with_min_len(1024)
             .enumerate()
             .map(|(particle_id, &k)| {
                 let [cx, cy, cz] = self.cell_of(&positions[k as usize]);
-                ((cz * ny + cy) * nx + cx, particle_id as u32, k)
+                (morton(cx, cy, cz), particle_id as u32, k)
             })
             .collect();
         // By cell, then id: the keys are unique, so the order is too.
@@ -187,6 +192,21 @@ impl NeighbourList {
     }
 }
 
+/// The Morton index of cell (x, y, z): the bits of the three interleaved
+/// (21 bits each, far more cells than a drum has).
+fn morton(x: usize, y: usize, z: usize) -> u64 {
+    fn spread(v: usize) -> u64 {
+        let mut v = (v as u64) & 0x1f_ffff;
+        v = (v | v << 32) & 0x1f_0000_0000_ffff;
+        v = (v | v << 16) & 0x1f_0000_ff00_00ff;
+        v = (v | v << 8) & 0x100f_00f0_0f00_f00f;
+        v = (v | v << 4) & 0x10c3_0c30_c30c_30c3;
+        v = (v | v << 2) & 0x1249_2492_4924_9249;
+        v
+    }
+    spread(x) | spread(y) << 1 | spread(z) << 2
+}
+
 /// CSR index of pairs per particle, each particle's entries in ascending id
 /// of the partner, so that sums over a particle's pairs have a fixed order.
 pub fn build_index(n: usize, pairs: &[[u32; 2]], id: &[u32]) -> PairIndex {
@@ -236,4 +256,26 @@ pub fn for_each_segment<T: Send>(
         .into_par_iter()
         .with_min_len(256)
         .for_each(|(k, segment)| job(k, segment));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::morton;
+
+    #[test]
+    fn morton_interleaves_the_cell_bits() {
+        assert_eq!(morton(1, 0, 0), 0b001);
+        assert_eq!(morton(0, 1, 0), 0b010);
+        assert_eq!(morton(0, 0, 1), 0b100);
+        assert_eq!(morton(3, 5, 6), 0b110_101_011);
+        let big = (1 << 21) - 1;
+        assert_eq!(morton(big, big, big), (1u64 << 63) - 1);
+        // Distinct cells, distinct keys: the order is a total order.
+        let mut keys: Vec<u64> = (0..8)
+            .flat_map(|x| (0..8).flat_map(move |y| (0..8).map(move |z| morton(x, y, z))))
+            .collect();
+        keys.sort_unstable();
+        keys.dedup();
+        assert_eq!(keys.len(), 512);
+    }
 }
