@@ -125,7 +125,7 @@ for seed in $SEEDS; do
   for dt in $DTS; do committed "$seed" "$dt" || todo="$todo $dt"; done
   if [ -z "$todo" ]; then echo "seed $seed: every branch committed"; continue; fi
   base=$WORK/base_s$seed
-  wet_ckpt=$(find "$base" -path '*/checkpoints/rot_0004.h5' 2>/dev/null | head -1)
+  wet_ckpt=$(find "$base" -path '*/checkpoints/rot_0004.h5' 2>/dev/null | head -1) || true
   if $SAVE_STATE; then
     mkdir -p "$STATE"
     [ -n "$wet_ckpt" ] && cp "$wet_ckpt" "$STATE/base_s${seed}_rot0004.h5" && echo "saved $wet_ckpt"
