@@ -11,7 +11,8 @@
 #
 # Environment: STEPS (default 200), FROM (default the committed bench-drum
 # state validation/reference/drum/bench_liggghts_seed1_rot1.5.h5: 5000
-# particles in established flow). Needs valgrind (Debian's `valgrind`).
+# particles in established flow), BENCH_ARGS (more `drum bench` options, e.g.
+# "--skin-per-d-min 0.15"). Needs valgrind (Debian's `valgrind`).
 # stdout: one line per binary: total instructions, then per pass (inclusive),
 # and with --cache-sim the D1 and last-level data misses.
 set -euo pipefail
@@ -27,11 +28,11 @@ trap 'rm -rf "$work"' EXIT
 # drum bench records its speed for cost estimates; under valgrind that speed
 # is ~50x too slow, so it goes to a throwaway cache, not the user's.
 export XDG_CACHE_HOME=$work/cache
-printf '# %s steps from %s, %s\n' "$STEPS" "$FROM" "$(date -u +%FT%TZ)"
+printf '# %s steps from %s%s, %s\n' "$STEPS" "$FROM" "${BENCH_ARGS:+ with $BENCH_ARGS}" "$(date -u +%FT%TZ)"
 for bin in "$@"; do
   out=$work/callgrind.out
   log=$(valgrind --tool=callgrind --cache-sim=$sim --callgrind-out-file="$out" \
-    "$bin" bench --from "$FROM" --threads 1 --steps "$STEPS" 2>&1)
+    "$bin" bench --from "$FROM" --threads 1 --steps "$STEPS" ${BENCH_ARGS:-} 2>&1)
   total=$(grep -o 'refs: *[0-9,]*' <<<"$log" | head -1 | tr -dc 0-9)
   passes=$(callgrind_annotate --inclusive=yes --auto=no "$out" 2>/dev/null |
     awk '/Engine::(step|pair_forces|guard_and_commit|stability_sums|gather_walls_and_kick|rebuild_neighbours)$/ {

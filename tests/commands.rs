@@ -352,4 +352,39 @@ fn bench_times_from_a_checkpoint() {
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
+    // Another skin for the timed steps (a cache: the physics is the
+    // checkpoint's), recorded in the JSON; out of range is a config error.
+    bench_in(
+        &dir,
+        &[
+            "--from",
+            ckpt.to_str().unwrap(),
+            "--threads",
+            "1",
+            "--steps",
+            "20",
+            "--skin-per-d-min",
+            "0.15",
+            "--json",
+            json.to_str().unwrap(),
+        ],
+    );
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(doc["skin_per_d_min"].as_f64(), Some(0.15));
+    let o = common::drum(&[
+        "bench",
+        "--from",
+        ckpt.to_str().unwrap(),
+        "--skin-per-d-min",
+        "9",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("run.skin_per_d_min") && err.contains("9"),
+        "{err}"
+    );
+    let o = common::drum(&["bench", "--skin-per-d-min", "0.15"]);
+    assert_eq!(o.status.code(), Some(2), "--skin-per-d-min needs --from");
 }

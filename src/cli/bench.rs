@@ -34,6 +34,11 @@ pub struct BenchArgs {
     /// `paper` run) instead of pouring, settling and warming a new drum.
     #[arg(long, value_name = "CKPT", conflicts_with_all = ["config", "preset", "set", "warm_rotations"])]
     pub from: Option<PathBuf>,
+    /// With --from: time with this Verlet skin / d_min (`run.skin_per_d_min`)
+    /// instead of the checkpoint's. The neighbour list is a cache, so the
+    /// steps give the same bits; only their cost changes.
+    #[arg(long, value_name = "X", requires = "from")]
+    pub skin_per_d_min: Option<f64>,
 }
 
 pub fn run(args: BenchArgs) -> Result<(), Failure> {
@@ -65,7 +70,14 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
             // Where the run would end does not matter: bench times its own steps.
             let mut plan = crate::simulation::Plan::resume(ckpt);
             plan.stop = crate::simulation::Stop::MoreRotations(1.0);
-            let run = crate::simulation::Run::prepare(plan).map_err(Failure::from)?;
+            let mut run = crate::simulation::Run::prepare(plan).map_err(Failure::from)?;
+            if let Some(skin) = args.skin_per_d_min {
+                run.config.run.skin_per_d_min = skin;
+                run.params = resolve(&run.config)?;
+                let (state, guard, seed) = (run.sim.state.clone(), run.sim.guard, run.sim.seed);
+                run.sim = Simulation::from_state(run.params.clone(), state, seed);
+                run.sim.guard = guard;
+            }
             println!("{}", crate::simulation::describe(&run.params));
             println!(
                 "timing from {} (step {}, rotation {:.3}{})",
@@ -191,6 +203,7 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
             "warm_rotations": if args.from.is_some() { serde_json::Value::Null } else { args.warm_rotations.into() },
             "from_checkpoint": args.from.as_ref().map(|p| p.display().to_string()),
             "dt_s": params.dt,
+            "skin_per_d_min": config.run.skin_per_d_min,
             "cores_available": std::thread::available_parallelism().map_or(1, |c| c.get()),
             "peak_resident_bytes": peak,
             "unix_time_s": unix_s,
