@@ -31,6 +31,11 @@ fn bench_in(dir: &Path, args: &[&str]) -> Output {
     o
 }
 
+/// The JSON document `drum bench --json` wrote.
+fn json_of(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
 fn small(dir: &Path, file: &str, edit: impl FnOnce(&mut drum::config::Config)) -> PathBuf {
     let mut c = drum::config::preset("quick").unwrap();
     c.name = "smoke".into();
@@ -275,8 +280,7 @@ fn bench_reports_speed_and_phases() {
             json.to_str().unwrap(),
         ],
     );
-    let doc: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let doc = json_of(&json);
     let results = doc["results"].as_array().unwrap();
     assert_eq!(results.len(), 2);
     assert_eq!(results[1]["threads"], 2);
@@ -332,8 +336,7 @@ fn bench_times_from_a_checkpoint() {
         text.contains("timing from") && text.contains("wetted"),
         "{text}"
     );
-    let doc: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let doc = json_of(&json);
     assert!(doc["from_checkpoint"]
         .as_str()
         .unwrap()
@@ -369,8 +372,7 @@ fn bench_times_from_a_checkpoint() {
             json.to_str().unwrap(),
         ],
     );
-    let doc: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let doc = json_of(&json);
     assert_eq!(doc["skin_per_d_min"].as_f64(), Some(0.15));
     let o = common::drum(&[
         "bench",
