@@ -48,35 +48,31 @@ enum Reduce {
     Rate,
 }
 
-/// The observables a case may check: (quantity, reduction, column).
-const OBSERVABLES: [(&str, Reduce); 10] = [
-    ("surface_angle_deg", Reduce::Mean),
-    ("mean_speed_m_per_s", Reduce::Mean),
-    ("coordination", Reduce::Mean),
-    ("bridges_per_particle", Reduce::Mean),
-    ("accretions_per_rotation", Reduce::Rate),
-    ("erosions_per_rotation", Reduce::Rate),
-    ("guard_scaled_fraction", Reduce::Mean),
-    ("guard_min_scale", Reduce::Min),
-    ("guard_springs_scaled_fraction", Reduce::Mean),
-    ("guard_min_spring_scale", Reduce::Min),
+/// The observables a case may check: the quantity's name, how a branch's
+/// wet rows reduce it, and its `summary.csv` column.
+type Column = fn(&RotationRow) -> f64;
+const OBSERVABLES: [(&str, Reduce, Column); 10] = [
+    ("surface_angle_deg", Reduce::Mean, |r| r.surface_angle_deg),
+    ("mean_speed_m_per_s", Reduce::Mean, |r| r.mean_speed),
+    ("coordination", Reduce::Mean, |r| r.coordination),
+    ("bridges_per_particle", Reduce::Mean, |r| {
+        r.bridges_per_particle
+    }),
+    ("accretions_per_rotation", Reduce::Rate, |r| {
+        r.accretions as f64
+    }),
+    ("erosions_per_rotation", Reduce::Rate, |r| r.erosions as f64),
+    ("guard_scaled_fraction", Reduce::Mean, |r| {
+        r.guard_scaled_fraction
+    }),
+    ("guard_min_scale", Reduce::Min, |r| r.guard_min_scale),
+    ("guard_springs_scaled_fraction", Reduce::Mean, |r| {
+        r.guard_springs_scaled_fraction
+    }),
+    ("guard_min_spring_scale", Reduce::Min, |r| {
+        r.guard_min_spring_scale
+    }),
 ];
-
-fn column(row: &RotationRow, quantity: &str) -> f64 {
-    match quantity {
-        "surface_angle_deg" => row.surface_angle_deg,
-        "mean_speed_m_per_s" => row.mean_speed,
-        "coordination" => row.coordination,
-        "bridges_per_particle" => row.bridges_per_particle,
-        "accretions_per_rotation" => row.accretions as f64,
-        "erosions_per_rotation" => row.erosions as f64,
-        "guard_scaled_fraction" => row.guard_scaled_fraction,
-        "guard_min_scale" => row.guard_min_scale,
-        "guard_springs_scaled_fraction" => row.guard_springs_scaled_fraction,
-        "guard_min_spring_scale" => row.guard_min_spring_scale,
-        _ => unreachable!("checked against OBSERVABLES"),
-    }
-}
 
 /// One branch (seed, dt) reduced: each observable's value and the steps per
 /// wet rotation.
@@ -117,13 +113,10 @@ fn reduce_branch(rows: &[RotationRow], spec: &DtConvergenceSpec) -> Result<Branc
     let wet_rotations = spec.wet_to_rotation - spec.wet_from_rotation;
     let values = OBSERVABLES
         .iter()
-        .map(|&(q, how)| match how {
-            Reduce::Rate => (column(last, q) - column(&rows[at_wetting], q)) / wet_rotations,
-            Reduce::Mean => wet.iter().map(|r| column(r, q)).sum::<f64>() / wet.len() as f64,
-            Reduce::Min => wet
-                .iter()
-                .map(|r| column(r, q))
-                .fold(f64::INFINITY, f64::min),
+        .map(|&(_, how, column)| match how {
+            Reduce::Rate => (column(last) - column(&rows[at_wetting])) / wet_rotations,
+            Reduce::Mean => wet.iter().map(|r| column(r)).sum::<f64>() / wet.len() as f64,
+            Reduce::Min => wet.iter().map(|r| column(r)).fold(f64::INFINITY, f64::min),
         })
         .collect();
     // Steps per rotation between the wet rows: the rows up to wetting were
@@ -222,9 +215,9 @@ impl Study {
     pub fn convergence(&self, quantity: &str, k: f64) -> Result<Convergence, String> {
         let at = OBSERVABLES
             .iter()
-            .position(|(q, _)| *q == quantity)
+            .position(|(q, _, _)| *q == quantity)
             .ok_or_else(|| {
-                let names: Vec<&str> = OBSERVABLES.iter().map(|(q, _)| *q).collect();
+                let names: Vec<&str> = OBSERVABLES.iter().map(|(q, _, _)| *q).collect();
                 format!(
                     "quantity {quantity:?} is not an observable of the convergence tier ({})",
                     names.join(", ")
@@ -338,7 +331,7 @@ mod tests {
     #[test]
     fn a_branch_is_reduced_over_its_wet_rows_only() {
         let b = reduce_branch(&branch(400, 30.0), &spec(&["1e-7", "2.5e-8"])).unwrap();
-        let at = |q: &str| b.values[OBSERVABLES.iter().position(|(n, _)| *n == q).unwrap()];
+        let at = |q: &str| b.values[OBSERVABLES.iter().position(|(n, _, _)| *n == q).unwrap()];
         assert_eq!(
             at("surface_angle_deg"),
             30.0,
