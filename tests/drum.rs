@@ -84,6 +84,30 @@ fn neighbour_rebuilds_at_arbitrary_steps_do_not_change_the_state() {
     assert_eq!(state_blake3(&sim.state), state_blake3(&other.state));
 }
 
+/// The Verlet skin sizes a cache too: the same state continued with another
+/// skin (as `drum bench --skin-per-d-min` does) rebuilds at other steps and
+/// keeps other candidate pairs, and ends in the same bits.
+#[test]
+fn another_verlet_skin_does_not_change_the_state() {
+    let mut c = config::preset("quick").unwrap();
+    c.particles.count = 300;
+    let params = resolve(&c).unwrap();
+    let mut sim = Simulation::new(params, c.seed).unwrap();
+    sim.settle(|_| {}).unwrap();
+    sim.spin_up();
+    sim.run_steps(2000).unwrap();
+    c.run.skin_per_d_min = 0.1;
+    let mut other = Simulation::from_state(resolve(&c).unwrap(), sim.state.clone(), sim.seed);
+    let before = sim.engine.neighbours.builds;
+    sim.run_steps(3000).unwrap();
+    other.run_steps(3000).unwrap();
+    assert!(
+        other.engine.neighbours.builds > sim.engine.neighbours.builds - before,
+        "the thinner skin rebuilds more often"
+    );
+    assert_eq!(state_blake3(&sim.state), state_blake3(&other.state));
+}
+
 /// At 3000 particles every per-particle pass is cut into many chunks and the
 /// pair passes into many tasks: the same wet drum (wetted at 0.4 rotations, to 0.9)
 /// on 1, 2 and 3 threads gives the same summary rows (every rotation's hash)
