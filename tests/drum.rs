@@ -59,18 +59,24 @@ fn paper_values_pour_settle_and_flow() {
         .expect("flows without blow-up");
 }
 
+/// The quick preset with 300 particles, settled, spun up and turned 2000
+/// steps, and its configuration.
+fn flowing_quick_drum() -> (config::Config, Simulation) {
+    let mut c = config::preset("quick").unwrap();
+    c.particles.count = 300;
+    let mut sim = Simulation::new(resolve(&c).unwrap(), c.seed).unwrap();
+    sim.settle(|_| {}).unwrap();
+    sim.spin_up();
+    sim.run_steps(2000).unwrap();
+    (c, sim)
+}
+
 /// The neighbour list and the storage order are caches: rebuilding them at
 /// arbitrary steps (as a resumed run does on its first step) leaves every bit
 /// of the state as it is.
 #[test]
 fn neighbour_rebuilds_at_arbitrary_steps_do_not_change_the_state() {
-    let mut c = config::preset("quick").unwrap();
-    c.particles.count = 300;
-    let params = resolve(&c).unwrap();
-    let mut sim = Simulation::new(params, c.seed).unwrap();
-    sim.settle(|_| {}).unwrap();
-    sim.spin_up();
-    sim.run_steps(2000).unwrap();
+    let (_, mut sim) = flowing_quick_drum();
     let mut other = Simulation::from_state(sim.params().clone(), sim.state.clone(), sim.seed);
     other.engine = sim.engine.clone();
     for k in 0..3000u64 {
@@ -89,13 +95,7 @@ fn neighbour_rebuilds_at_arbitrary_steps_do_not_change_the_state() {
 /// keeps other candidate pairs, and ends in the same bits.
 #[test]
 fn another_verlet_skin_does_not_change_the_state() {
-    let mut c = config::preset("quick").unwrap();
-    c.particles.count = 300;
-    let params = resolve(&c).unwrap();
-    let mut sim = Simulation::new(params, c.seed).unwrap();
-    sim.settle(|_| {}).unwrap();
-    sim.spin_up();
-    sim.run_steps(2000).unwrap();
+    let (mut c, mut sim) = flowing_quick_drum();
     c.run.skin_per_d_min = 0.1;
     let mut other = Simulation::from_state(resolve(&c).unwrap(), sim.state.clone(), sim.seed);
     let before = sim.engine.neighbours.builds;
