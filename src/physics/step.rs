@@ -9,15 +9,17 @@
 //! 2. [`Engine::rebuild_neighbours`], only then: storage re-sorted by cell,
 //!    candidate pairs rebuilt, pair history carried over by particle ids;
 //! 3. [`Engine::pair_forces`]: every candidate pair's force, unscaled, into its
-//!    own slot of the pair buffer (history read, not written);
+//!    own slot of the pair buffer, and whether it interacts at all (history
+//!    read, not written);
 //! 4. [`Engine::stability_sums`]: per particle at risk, its stability sum s_i
 //!    and guard factors (`damping.rs`); whether any exceeds the limit (skipped
 //!    when no particle is at risk);
 //! 5. [`Engine::guard_and_commit`]: the few pairs whose s_i or s_j exceeds the
 //!    limit recomputed with scaled coefficients; the pair history committed;
 //! 6. [`Engine::gather_walls_and_kick`]: per particle, gravity + its pairs'
-//!    slots summed in pair order (its partners' ids ascending) + its facet
-//!    contacts, then the second half kick.
+//!    slots summed in pair order (its partners' ids ascending; the pairs that
+//!    do not interact skipped, their force being zero) + its facet contacts,
+//!    then the second half kick.
 //!
 //! No pass writes memory another thread reads in the same pass, and every sum
 //! runs in a fixed order over fixed chunks, so the result is bitwise
@@ -199,6 +201,9 @@ impl GuardActed {
 /// costs little, small enough to balance 2 threads on a few thousand particles.
 const MIN_TASK: usize = 128;
 
+/// Pairs per chunk of the pair pass (fixed, like [`PARTICLE_CHUNK`]).
+const PAIR_CHUNK: usize = 4 * MIN_TASK;
+
 /// Particles per chunk of a per-particle pass. Fixed, never derived from
 /// the thread count: the chunks only set which particles a task handles and
 /// no sum crosses them today, but a reduction added over chunks later would
@@ -221,13 +226,19 @@ const EMPTY_HIT: FacetHit = FacetHit {
 /// Per-step buffers, rebuilt or overwritten every step; never state.
 #[derive(Debug, Clone, Default)]
 pub struct Workspace {
-    /// Force of each candidate pair (pass 3; rescaled in pass 5).
+    /// Force of each interacting candidate pair (pass 3; rescaled in pass 5);
+    /// stale where `pair_active` is false.
     pair_force: Vec<PairForce>,
+    /// Whether the pair interacts (touching or bridged) this step (pass 3).
+    /// The force of the others would be exactly zero, so the gather skips
+    /// them: adding a zero changes no sum's bits (x + 0 = x; +0 + -0 = +0),
+    /// and nine in ten candidates of a flowing drum do not touch.
+    pair_active: Vec<bool>,
     /// Pair history after this step (committed in pass 5).
     pair_next: Vec<PairHistory>,
     /// Each pair's stability share (pass 3).
     pair_share: Vec<f64>,
-    /// Its spring part (pass 3; only for the `dashpots_first` guard).
+    /// Its spring part (pass 3; written only for the `dashpots_first` guard).
     pair_spring_share: Vec<f64>,
     /// Per-particle guard factors from the stability sums s_i (pass 4;
     /// unscaled where s_i is within the limit or not computed).
@@ -357,6 +368,8 @@ pub struct Engine {
 /// Every operation is exactly antisymmetric under swapping i and j, so the
 /// result does not depend on storage order; only the stored spring's sign
 /// does, which `State::active_contacts_by_id` and `rebuild_neighbours` account for.
+/// `None` when the pair neither touches nor holds a bridge: its result is
+/// then the zero `ContactResult` (no force, no share, fresh history).
 #[inline(always)]
 fn pair_at(
     model: &ContactModel,
@@ -366,12 +379,12 @@ fn pair_at(
     hist: &PairHistory,
     scale: GuardScale,
     treatment: DampingTreatment,
-) -> super::contact::ContactResult {
+) -> Option<super::contact::ContactResult> {
     let d = p.position[i] - p.position[j];
     let rsum = p.radius[i] + p.radius[j];
     let dist2 = d.norm_squared();
     if dist2 >= rsum * rsum && !hist.bridge {
-        return Default::default();
+        return None;
     }
     let dist = dist2.sqrt();
     let n = d / dist;
@@ -388,7 +401,7 @@ fn pair_at(
         Some(w) if p.wet[i] && p.wet[j] => Some(&w[kind]),
         _ => None,
     };
-    evaluate(
+    Some(evaluate(
         &model.pairs[kind],
         wet,
         &cp,
@@ -396,7 +409,7 @@ fn pair_at(
         model.dt,
         scale,
         treatment,
-    )
+    ))
 }
 
 impl Engine {
@@ -736,64 +749,79 @@ impl Engine {
     /// bridge formed or broke (before pass 5 commits; a sum and an `or`, so
     /// independent of how the pairs are split among threads).
     fn pair_forces(&mut self, state: &State) -> (u64, bool) {
+        let np = state.contacts.pairs.len();
+        let work = &mut self.work;
+        work.pair_force.resize(np, PairForce::default());
+        work.pair_active.resize(np, false);
+        work.pair_next.resize(np, PairHistory::default());
+        work.pair_share.resize(np, 0.0);
+        // (Sized always, so that the chunks zip; written only when split.)
+        work.pair_spring_share.resize(np, 0.0);
+        // The spring parts are needed only to split the budget.
+        if self.guard_mode == GuardMode::DashpotsFirst {
+            self.pair_chunks::<true>(state)
+        } else {
+            self.pair_chunks::<false>(state)
+        }
+    }
+
+    /// Pass 3 over fixed chunks of [`PAIR_CHUNK`] pairs, each a plain loop
+    /// (the counts are integer sums and an `or`, exact in any order);
+    /// `SPLIT` also writes each pair's spring share.
+    fn pair_chunks<const SPLIT: bool>(&mut self, state: &State) -> (u64, bool) {
         let model = &self.model;
         let treatment = self.damping_treatment;
         let p = &state.particles;
         let contacts = &state.contacts;
         let work = &mut self.work;
-        let np = contacts.pairs.len();
-        work.pair_force.resize(np, PairForce::default());
-        work.pair_next.resize(np, PairHistory::default());
-        work.pair_share.resize(np, 0.0);
-        let eval = |&[i, j]: &[u32; 2],
-                    hist: &PairHistory,
-                    force: &mut PairForce,
-                    next: &mut PairHistory,
-                    share: &mut f64| {
-            let r = pair_at(
-                model,
-                p,
-                i as usize,
-                j as usize,
-                hist,
-                GuardScale::UNSCALED,
-                treatment,
-            );
-            *force = r.force;
-            *next = r.history();
-            *share = r.share;
-            (
-                r.spring_share,
-                (u64::from(r.share > 0.0), next.bridge != hist.bridge),
-            )
-        };
-        let pairs = contacts
+        contacts
             .pairs
-            .par_iter()
-            .with_min_len(4 * MIN_TASK)
-            .zip(contacts.history.par_iter())
-            .zip(work.pair_force.par_iter_mut())
-            .zip(work.pair_next.par_iter_mut())
-            .zip(work.pair_share.par_iter_mut());
-        let add = |a: (u64, bool), b: (u64, bool)| (a.0 + b.0, a.1 || b.1);
-        // The spring parts are needed (and written) only to split the budget.
-        if self.guard_mode == GuardMode::DashpotsFirst {
-            work.pair_spring_share.resize(np, 0.0);
-            pairs
-                .zip(work.pair_spring_share.par_iter_mut())
-                .map(|(((((pair, hist), force), next), share), spring)| {
-                    let (k, counts) = eval(pair, hist, force, next, share);
-                    *spring = k;
+            .par_chunks(PAIR_CHUNK)
+            .zip(contacts.history.par_chunks(PAIR_CHUNK))
+            .zip(work.pair_force.par_chunks_mut(PAIR_CHUNK))
+            .zip(work.pair_active.par_chunks_mut(PAIR_CHUNK))
+            .zip(work.pair_next.par_chunks_mut(PAIR_CHUNK))
+            .zip(work.pair_share.par_chunks_mut(PAIR_CHUNK))
+            .zip(work.pair_spring_share.par_chunks_mut(PAIR_CHUNK))
+            .map(
+                |((((((pairs, hist), force), active), next), share), spring)| {
+                    let mut counts = (0u64, false);
+                    for k in 0..pairs.len() {
+                        let [i, j] = pairs[k];
+                        let r = pair_at(
+                            model,
+                            p,
+                            i as usize,
+                            j as usize,
+                            &hist[k],
+                            GuardScale::UNSCALED,
+                            treatment,
+                        );
+                        active[k] = r.is_some();
+                        let Some(r) = r else {
+                            // Out of reach (and so without a bridge before or
+                            // after); its force slot is left stale, as nothing
+                            // reads the force of an inactive pair.
+                            next[k] = PairHistory::default();
+                            share[k] = 0.0;
+                            if SPLIT {
+                                spring[k] = 0.0;
+                            }
+                            continue;
+                        };
+                        force[k] = r.force;
+                        next[k] = r.history();
+                        share[k] = r.share;
+                        if SPLIT {
+                            spring[k] = r.spring_share;
+                        }
+                        counts.0 += u64::from(r.share > 0.0);
+                        counts.1 |= r.bridge != hist[k].bridge;
+                    }
                     counts
-                })
-                .reduce(|| (0, false), add)
-        } else {
-            pairs
-                .map(|((((pair, hist), force), next), share)| {
-                    eval(pair, hist, force, next, share).1
-                })
-                .reduce(|| (0, false), add)
-        }
+                },
+            )
+            .reduce(|| (0, false), |a, b| (a.0 + b.0, a.1 || b.1))
     }
 
     /// Pass 4: the stability sums s_i of the particles at risk (facet
@@ -887,7 +915,8 @@ impl Engine {
                 let (i, j) = (i as usize, j as usize);
                 let scale = factors[i].min(factors[j]);
                 if !scale.is_unscaled() {
-                    let r = pair_at(model, p, i, j, hist, scale, treatment);
+                    // (A pair out of reach stays so: its zero result is kept.)
+                    let r = pair_at(model, p, i, j, hist, scale, treatment).unwrap_or_default();
                     *force = r.force;
                     *hist = r.history();
                     // Only pairs that interact are changed by their scale.
@@ -920,6 +949,7 @@ impl Engine {
         let work = &mut self.work;
         let factors = &work.guard_factor;
         let buffer = &work.pair_force;
+        let active = &work.pair_active;
         let wall_hits = &work.wall_hits;
         let wall_hit_count = &work.wall_hit_count;
         let wall_laws = &self.model.walls;
@@ -946,7 +976,11 @@ impl Engine {
                         for &e in
                             &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize]
                         {
-                            let pf = &buffer[(e & !SECOND) as usize];
+                            let k = (e & !SECOND) as usize;
+                            if !active[k] {
+                                continue;
+                            }
+                            let pf = &buffer[k];
                             // +f on the pair's first particle, -f on its second.
                             force += negated_if(pf.force, e & SECOND != 0);
                             torque -= pf.n_cross_ft * r;
