@@ -27,7 +27,9 @@
 //! [`StepReport`] (per-pass wall-clock times and what happened); buffers live
 //! in a [`Workspace`], the contact laws in a [`ContactModel`].
 
-use super::contact::{evaluate, normal_parts, ContactModel, ContactPoint, NormalParts, PairForce};
+use super::contact::{
+    evaluate, normal_parts, ContactLaw, ContactModel, ContactPoint, NormalParts, PairForce,
+};
 use super::damping::{self, DampingTreatment, GuardMode, GuardScale};
 use super::neighbours::{NeighbourList, SECOND};
 use crate::config::Params;
@@ -412,6 +414,64 @@ fn pair_at(
     ))
 }
 
+/// What pass 6 needs to turn one particle's facet contacts of this step
+/// (found in pass 1, drum frame) into forces in the lab frame.
+struct FacetContacts<'a> {
+    /// Drum frame to lab frame, and the drum's angular velocity [rad/s].
+    rot: Rotation3<f64>,
+    wall_omega: f64,
+    /// The contact law of each class with a facet.
+    laws: &'a [ContactLaw],
+    dt: f64,
+    treatment: DampingTreatment,
+}
+
+impl FacetContacts<'_> {
+    /// Adds the forces and torques of `hits` (a particle of class `class`,
+    /// radius `r`, velocity and angular velocity `vw`) to `sums`, in hit
+    /// order, and replaces `history` by the springs of this step; returns
+    /// their number. Not inlined: a minority of particles touch a facet, and
+    /// kept out of the particle loop it leaves that loop small.
+    #[inline(never)]
+    #[allow(clippy::too_many_arguments)]
+    fn add(
+        &self,
+        class: u8,
+        r: f64,
+        (v, w): (Vec3, Vec3),
+        scale: GuardScale,
+        hits: &[FacetHit],
+        history: &mut WallContacts,
+        (force, torque): (&mut Vec3, &mut Vec3),
+    ) -> u8 {
+        let law = &self.laws[class as usize];
+        let mut next = WallContacts::default();
+        for h in hits {
+            let n = self.rot * h.normal;
+            let point = self.rot * h.point;
+            let wall_velocity = Vec3::new(-point.y, point.x, 0.0) * self.wall_omega;
+            let cp = ContactPoint {
+                n,
+                gap: -h.overlap,
+                v_rel: v - (w * r).cross(&n) - wall_velocity,
+            };
+            let before = PairHistory {
+                spring: history.spring_of(h.facet),
+                bridge: false,
+            };
+            let res = evaluate(law, None, &cp, before, self.dt, scale, self.treatment);
+            *force += res.force.force;
+            *torque -= res.force.n_cross_ft * r;
+            let slot = next.len as usize;
+            next.facet[slot] = h.facet;
+            next.spring[slot] = res.spring;
+            next.len += 1;
+        }
+        *history = next;
+        next.len
+    }
+}
+
 impl Engine {
     pub fn new(params: Params, n_particles: usize) -> Self {
         let model = ContactModel::new(&params);
@@ -615,7 +675,9 @@ impl Engine {
         let (pair_bound, wall_share) = (&guard.pair_bound, &guard.wall_share);
         let have_bounds = pair_bound.len() == n;
         let p = &mut state.particles;
-        let radius = &p.radius;
+        let (force, torque) = (&p.force[..], &p.torque[..]);
+        let (mass, inertia, radius, class) =
+            (&p.mass[..], &p.inertia[..], &p.radius[..], &p.class[..]);
         let chunk = chunk_len(n);
         let (far, risky) = p
             .position
@@ -630,19 +692,39 @@ impl Engine {
                 |(c, (((((xs, vs), ws), hits), counts), risks))| -> (bool, bool) {
                     let mut far = !have_reference || !have_bounds;
                     let mut risky = false;
-                    for (local, x) in xs.iter_mut().enumerate() {
-                        let i = c * chunk + local;
-                        let (v, w) = (&mut vs[local], &mut ws[local]);
-                        *v += p.force[i] * (half / p.mass[i]);
-                        *w += p.torque[i] * (half / p.inertia[i]);
+                    // This chunk's particles, every slice of the same length,
+                    // so that the loop needs no bounds checks.
+                    let (first, len) = (c * chunk, xs.len());
+                    let range = first..first + len;
+                    let (f, t) = (&force[range.clone()], &torque[range.clone()]);
+                    let (m, inertia) = (&mass[range.clone()], &inertia[range.clone()]);
+                    let (r, class) = (&radius[range.clone()], &class[range.clone()]);
+                    let listed = &facets.count[range.clone()];
+                    let (vs, ws) = (&mut vs[..len], &mut ws[..len]);
+                    let (hits, counts, risks) =
+                        (&mut hits[..len], &mut counts[..len], &mut risks[..len]);
+                    let reference = if have_reference {
+                        &reference[range.clone()]
+                    } else {
+                        &[]
+                    };
+                    let pair_bound = if have_bounds { &pair_bound[range] } else { &[] };
+                    for k in 0..len {
+                        let (x, v, w) = (&mut xs[k], &mut vs[k], &mut ws[k]);
+                        *v += f[k] * (half / m[k]);
+                        *w += t[k] * (half / inertia[k]);
                         *x += *v * dt;
-                        counts[local] =
-                            facets.contacts(mesh, i, &to_drum, *x, radius[i], &mut hits[local]);
-                        far |= have_reference && (*x - reference[i]).norm_squared() > limit;
+                        // (Most particles list no facet: no call for them.)
+                        counts[k] = if listed[k] == 0 {
+                            0
+                        } else {
+                            facets.contacts(mesh, first + k, &to_drum, *x, r[k], &mut hits[k])
+                        };
+                        far |= have_reference && (*x - reference[k]).norm_squared() > limit;
                         if have_bounds {
-                            let share = wall_share[p.class[i] as usize];
-                            risks[local] = at_risk(pair_bound[i], counts[local], share, p.mass[i]);
-                            risky |= risks[local];
+                            let share = wall_share[class[k] as usize];
+                            risks[k] = at_risk(pair_bound[k], counts[k], share, m[k]);
+                            risky |= risks[k];
                         }
                     }
                     (far, risky)
@@ -786,7 +868,13 @@ impl Engine {
             .map(
                 |((((((pairs, hist), force), active), next), share), spring)| {
                     let mut counts = (0u64, false);
-                    for k in 0..pairs.len() {
+                    // (Every chunk as long as `pairs`, so that no index below
+                    // needs its own bounds check.)
+                    let n = pairs.len();
+                    let (hist, force, active) = (&hist[..n], &mut force[..n], &mut active[..n]);
+                    let (next, share) = (&mut next[..n], &mut share[..n]);
+                    let spring = &mut spring[..n];
+                    for k in 0..n {
                         let [i, j] = pairs[k];
                         let r = pair_at(
                             model,
@@ -938,7 +1026,6 @@ impl Engine {
         let dt = self.params.dt;
         let (rot, wall_omega) = self.wall_frame(state);
         let stable = self.damping_treatment == DampingTreatment::Stable;
-        let treatment = self.damping_treatment;
         let State {
             particles: p,
             walls,
@@ -947,15 +1034,21 @@ impl Engine {
         let n = p.position.len();
         let index = &self.neighbours.index;
         let work = &mut self.work;
-        let factors = &work.guard_factor;
-        let buffer = &work.pair_force;
-        let active = &work.pair_active;
-        let wall_hits = &work.wall_hits;
-        let wall_hit_count = &work.wall_hit_count;
-        let wall_laws = &self.model.walls;
+        let factors = &work.guard_factor[..];
+        let buffer = &work.pair_force[..];
+        let active = &work.pair_active[..];
+        let (wall_hits, wall_hit_count) = (&work.wall_hits[..], &work.wall_hit_count[..]);
+        let facet_contacts = FacetContacts {
+            rot,
+            wall_omega,
+            laws: &self.model.walls,
+            dt,
+            treatment: self.damping_treatment,
+        };
         let gravity = self.gravity;
         let half = 0.5 * dt;
-        let (radius, class, mass, inertia) = (&p.radius, &p.class, &p.mass, &p.inertia);
+        let (radius, class, mass, inertia) =
+            (&p.radius[..], &p.class[..], &p.mass[..], &p.inertia[..]);
         let chunk = chunk_len(n);
         p.force
             .par_chunks_mut(chunk)
@@ -966,64 +1059,55 @@ impl Engine {
             .zip(work.wall_history_count.par_chunks_mut(chunk))
             .enumerate()
             .for_each(
-                |(c_index, (((((fs, ts), vs), ws), wall_hists), history_counts))| {
-                    for (local, f) in fs.iter_mut().enumerate() {
-                        let i = c_index * chunk + local;
-                        let (t, v, w) = (&mut ts[local], &mut vs[local], &mut ws[local]);
-                        let r = radius[i];
-                        let mut force = gravity * mass[i];
+                |(c, (((((fs, ts), vs), ws), wall_hists), history_counts))| {
+                    // This chunk's particles, every slice of the same length,
+                    // so that the loop needs no bounds checks.
+                    let (first, len) = (c * chunk, fs.len());
+                    let range = first..first + len;
+                    let (r, m) = (&radius[range.clone()], &mass[range.clone()]);
+                    let (inertia, class) = (&inertia[range.clone()], &class[range.clone()]);
+                    let (hits, hit_counts) =
+                        (&wall_hits[range.clone()], &wall_hit_count[range.clone()]);
+                    let factors = &factors[range];
+                    let offsets = &index.offsets[first..first + len + 1];
+                    let (ts, vs, ws) = (&mut ts[..len], &mut vs[..len], &mut ws[..len]);
+                    let (wall_hists, history_counts) =
+                        (&mut wall_hists[..len], &mut history_counts[..len]);
+                    for k in 0..len {
+                        let mut force = gravity * m[k];
                         let mut torque = Vec3::zeros();
-                        for &e in
-                            &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize]
-                        {
-                            let k = (e & !SECOND) as usize;
-                            if !active[k] {
+                        for &e in &index.entries[offsets[k] as usize..offsets[k + 1] as usize] {
+                            let pair = (e & !SECOND) as usize;
+                            if !active[pair] {
                                 continue;
                             }
-                            let pf = &buffer[k];
+                            let pf = &buffer[pair];
                             // +f on the pair's first particle, -f on its second.
                             force += negated_if(pf.force, e & SECOND != 0);
-                            torque -= pf.n_cross_ft * r;
+                            torque -= pf.n_cross_ft * r[k];
                         }
-                        let hit_count = wall_hit_count[i] as usize;
-                        if hit_count > 0 || history_counts[local] > 0 {
-                            let wall_hist = &mut wall_hists[local];
-                            let law = &wall_laws[class[i] as usize];
+                        let hit_count = hit_counts[k] as usize;
+                        if hit_count > 0 || history_counts[k] > 0 {
                             let scale = if stable {
-                                factors[i]
+                                factors[k]
                             } else {
                                 GuardScale::UNSCALED
                             };
-                            let mut next = WallContacts::default();
-                            for h in &wall_hits[i][..hit_count] {
-                                let n = rot * h.normal;
-                                let point = rot * h.point;
-                                let wall_velocity = Vec3::new(-point.y, point.x, 0.0) * wall_omega;
-                                let cp = ContactPoint {
-                                    n,
-                                    gap: -h.overlap,
-                                    v_rel: *v - (*w * r).cross(&n) - wall_velocity,
-                                };
-                                let before = PairHistory {
-                                    spring: wall_hist.spring_of(h.facet),
-                                    bridge: false,
-                                };
-                                let res = evaluate(law, None, &cp, before, dt, scale, treatment);
-                                force += res.force.force;
-                                torque -= res.force.n_cross_ft * r;
-                                let slot = next.len as usize;
-                                next.facet[slot] = h.facet;
-                                next.spring[slot] = res.spring;
-                                next.len += 1;
-                            }
-                            history_counts[local] = next.len;
-                            *wall_hist = next;
+                            history_counts[k] = facet_contacts.add(
+                                class[k],
+                                r[k],
+                                (vs[k], ws[k]),
+                                scale,
+                                &hits[k][..hit_count],
+                                &mut wall_hists[k],
+                                (&mut force, &mut torque),
+                            );
                         }
-                        *f = force;
-                        *t = torque;
+                        fs[k] = force;
+                        ts[k] = torque;
                         if kick {
-                            *v += force * (half / mass[i]);
-                            *w += torque * (half / inertia[i]);
+                            vs[k] += force * (half / m[k]);
+                            ws[k] += torque * (half / inertia[k]);
                         }
                     }
                 },
