@@ -936,38 +936,54 @@ impl Engine {
         let (shares, spring_shares) = (&work.pair_share, &work.pair_spring_share);
         let (wall_share, wall_spring_share) =
             (&self.guard.wall_share, &self.guard.wall_spring_share);
-        let at_risk = &self.guard.at_risk;
-        let counts = &work.wall_hit_count;
+        let (at_risk, counts, active) = (
+            &self.guard.at_risk[..],
+            &work.wall_hit_count[..],
+            &work.pair_active[..],
+        );
+        let (class, mass) = (&p.class[..], &p.mass[..]);
+        // The shares of a particle's pairs in pair order; a pair that does
+        // not interact has share zero and is skipped (adding +0 changes no bit).
+        let sum_of = |entries: &[u32], start: f64, shares: &[f64]| {
+            let mut sum = start;
+            for &e in entries {
+                let pair = (e & !SECOND) as usize;
+                if active[pair] {
+                    sum += shares[pair];
+                }
+            }
+            sum
+        };
+        let chunk = chunk_len(n);
         let exceeded = work
             .guard_factor
-            .par_iter_mut()
-            .with_min_len(MIN_TASK)
+            .par_chunks_mut(chunk)
             .enumerate()
-            .map(|(i, factor)| {
-                if !at_risk[i] {
-                    *factor = GuardScale::UNSCALED;
-                    return false;
-                }
-                let class = p.class[i] as usize;
-                let walls = counts[i] as f64;
-                let entries =
-                    &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize];
-                let mut sum = walls * wall_share[class];
-                for &e in entries {
-                    sum += shares[(e & !SECOND) as usize];
-                }
-                let s = sum / p.mass[i];
-                let k = if split {
-                    let mut springs = walls * wall_spring_share[class];
-                    for &e in entries {
-                        springs += spring_shares[(e & !SECOND) as usize];
+            .map(|(c, factors)| {
+                let (first, len) = (c * chunk, factors.len());
+                let range = first..first + len;
+                let (at_risk, counts) = (&at_risk[range.clone()], &counts[range.clone()]);
+                let (class, mass) = (&class[range.clone()], &mass[range]);
+                let offsets = &index.offsets[first..first + len + 1];
+                let mut exceeded = false;
+                for k in 0..len {
+                    if !at_risk[k] {
+                        factors[k] = GuardScale::UNSCALED;
+                        continue;
                     }
-                    springs / p.mass[i]
-                } else {
-                    0.0
-                };
-                *factor = damping::particle_factors(mode, s, k);
-                s > damping::STABILITY_LIMIT
+                    let class = class[k] as usize;
+                    let walls = counts[k] as f64;
+                    let entries = &index.entries[offsets[k] as usize..offsets[k + 1] as usize];
+                    let s = sum_of(entries, walls * wall_share[class], shares) / mass[k];
+                    let springs = if split {
+                        sum_of(entries, walls * wall_spring_share[class], spring_shares) / mass[k]
+                    } else {
+                        0.0
+                    };
+                    factors[k] = damping::particle_factors(mode, s, springs);
+                    exceeded |= s > damping::STABILITY_LIMIT;
+                }
+                exceeded
             })
             .reduce(|| false, |a, b| a || b);
         self.guard.factors_set = exceeded;
@@ -991,30 +1007,43 @@ impl Engine {
         }
         let model = &self.model;
         let treatment = self.damping_treatment;
-        let factors = &work.guard_factor;
+        let (factors, active) = (&work.guard_factor[..], &work.pair_active[..]);
+        let inputs = &*p;
         contacts
             .pairs
-            .par_iter()
-            .with_min_len(4 * MIN_TASK)
-            .zip(contacts.history.par_iter_mut())
-            .zip(work.pair_force.par_iter_mut())
-            .zip(work.pair_next.par_iter())
-            .map(|(((&[i, j], hist), force), next)| {
-                let (i, j) = (i as usize, j as usize);
-                let scale = factors[i].min(factors[j]);
-                if !scale.is_unscaled() {
-                    // (A pair out of reach stays so: its zero result is kept.)
-                    let r = pair_at(model, p, i, j, hist, scale, treatment).unwrap_or_default();
-                    *force = r.force;
-                    *hist = r.history();
+            .par_chunks(PAIR_CHUNK)
+            .zip(contacts.history.par_chunks_mut(PAIR_CHUNK))
+            .zip(work.pair_force.par_chunks_mut(PAIR_CHUNK))
+            .zip(work.pair_next.par_chunks(PAIR_CHUNK))
+            .zip(active.par_chunks(PAIR_CHUNK))
+            .map(|((((pairs, hist), force), next), active)| {
+                let n = pairs.len();
+                let (hist, force) = (&mut hist[..n], &mut force[..n]);
+                let (next, active) = (&next[..n], &active[..n]);
+                let mut acted = GuardActed::NOTHING;
+                for k in 0..n {
+                    // A pair out of reach stays so whatever its scale: its
+                    // zero result (and fresh history) is kept.
+                    if !active[k] {
+                        hist[k] = next[k];
+                        continue;
+                    }
+                    let (i, j) = (pairs[k][0] as usize, pairs[k][1] as usize);
+                    let scale = factors[i].min(factors[j]);
+                    if scale.is_unscaled() {
+                        hist[k] = next[k];
+                        continue;
+                    }
+                    let r = pair_at(model, inputs, i, j, &hist[k], scale, treatment)
+                        .unwrap_or_default();
+                    force[k] = r.force;
+                    hist[k] = r.history();
                     // Only pairs that interact are changed by their scale.
                     if r.share > 0.0 {
-                        return GuardActed::pair(scale);
+                        acted = GuardActed::merge(acted, GuardActed::pair(scale));
                     }
-                } else {
-                    *hist = *next;
                 }
-                GuardActed::NOTHING
+                acted
             })
             .reduce(|| GuardActed::NOTHING, GuardActed::merge)
     }
