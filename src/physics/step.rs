@@ -428,9 +428,9 @@ struct FacetContacts<'a> {
 
 impl FacetContacts<'_> {
     /// Adds the forces and torques of `hits` (a particle of class `class`,
-    /// radius `r`, velocity and angular velocity `vw`) to `sums`, in hit
-    /// order, and replaces `history` by the springs of this step; returns
-    /// their number. Not inlined: a minority of particles touch a facet, and
+    /// radius `r`, velocity v and angular velocity w) to its `(force,
+    /// torque)` sums, in hit order, and replaces `history` by the springs of
+    /// this step; returns their number. Not inlined: a minority of particles touch a facet, and
     /// kept out of the particle loop it leaves that loop small.
     #[inline(never)]
     #[allow(clippy::too_many_arguments)]
