@@ -350,3 +350,37 @@ fn dashpots_first_keeps_the_spring_force_where_uniform_softens_it() {
     assert_eq!((f.springs_scaled, f.min_spring_scale), (0, 1.0));
     assert!(f.min_scale < 0.6, "the dashpots were not scaled: {f:?}");
 }
+
+/// The laws of class pair (a, b) and (b, a) are the same to the bit, for
+/// every preset. A pair is evaluated with the law of (class of i, class of j),
+/// i its particle with the lower storage index, and storage is re-sorted at
+/// every neighbour build; a coefficient that rounds differently for (b, a)
+/// would make the state depend on the storage order, and so on when the
+/// neighbour list was built (found: the lubrication prefactor was
+/// 1.5 pi r_a r_b eta left to right, and the Morton storage order changed
+/// the bits of a wet `paper` branch).
+#[test]
+fn the_laws_of_a_class_pair_do_not_depend_on_its_order() {
+    for name in config::preset_names() {
+        let params = resolve(&config::preset(name).unwrap()).unwrap();
+        let model = drum::physics::ContactModel::new(&params);
+        let nc = model.n_classes;
+        for a in 0..nc {
+            for b in 0..nc {
+                let (ab, ba) = (a * nc + b, b * nc + a);
+                assert_eq!(
+                    format!("{:?}", model.pairs[ab]),
+                    format!("{:?}", model.pairs[ba]),
+                    "preset {name}: contact law of classes ({a}, {b})"
+                );
+                if let Some(wet) = &model.wet {
+                    assert_eq!(
+                        format!("{:?}", wet[ab]),
+                        format!("{:?}", wet[ba]),
+                        "preset {name}: wet law of classes ({a}, {b})"
+                    );
+                }
+            }
+        }
+    }
+}

@@ -323,6 +323,30 @@ impl WetPair {
     }
 }
 
+/// The table `t[a * n + b]` of a law of class pairs, built for a <= b and
+/// mirrored, so that (b, a) holds the very bits of (a, b). A pair is
+/// evaluated with the law of (class of i, class of j), i being its particle
+/// with the lower storage index, and storage is re-sorted at every neighbour
+/// build: a coefficient that rounds differently with its arguments swapped
+/// (as `1.5 pi r_a r_b eta`, evaluated left to right, did) would otherwise make
+/// the state depend on the storage order.
+fn symmetric_table<T: Clone>(n: usize, law: impl Fn(usize, usize) -> T) -> Vec<T> {
+    let mut upper: Vec<Option<T>> = vec![None; n * n];
+    for a in 0..n {
+        for b in a..n {
+            upper[a * n + b] = Some(law(a, b));
+        }
+    }
+    (0..n * n)
+        .map(|k| {
+            let (a, b) = (k / n, k % n);
+            upper[a.min(b) * n + a.max(b)]
+                .clone()
+                .expect("built for a <= b")
+        })
+        .collect()
+}
+
 /// Every contact law of a run, built from [`Params`].
 #[derive(Debug, Clone)]
 pub struct ContactModel {
@@ -341,45 +365,37 @@ impl ContactModel {
         let dt = params.dt;
         let nc = params.n_classes();
         let wet = params.liquid.as_ref().map(|l| {
-            let mut out = Vec::with_capacity(nc * nc);
-            for a in 0..nc {
-                for b in 0..nc {
-                    let (ra, rb) = (params.classes[a].radius, params.classes[b].radius);
-                    let v_b = l.bridge_volumes[a * nc + b];
-                    let (gs, theta) = (l.surface_tension, l.contact_angle);
-                    let capillary = match l.capillary {
-                        CapillaryLaw::Richefeu => Capillary::Richefeu(Richefeu::new(
-                            gs,
-                            theta,
-                            ra,
-                            rb,
-                            v_b,
-                            l.decay_length_prefactor,
-                        )),
-                        CapillaryLaw::Willett => {
-                            Capillary::Willett(Willett::new(gs, theta, ra, rb, v_b))
-                        }
-                        CapillaryLaw::Lambert => {
-                            Capillary::Lambert(Lambert::new(gs, theta, ra, rb, v_b))
-                        }
-                    };
-                    out.push(WetPair {
-                        capillary,
-                        lubrication: Lubrication::new(l.viscosity, ra, rb, l.asperity),
-                        volume: v_b,
-                    });
+            symmetric_table(nc, |a, b| {
+                let (ra, rb) = (params.classes[a].radius, params.classes[b].radius);
+                let v_b = l.bridge_volumes[a * nc + b];
+                let (gs, theta) = (l.surface_tension, l.contact_angle);
+                let capillary = match l.capillary {
+                    CapillaryLaw::Richefeu => Capillary::Richefeu(Richefeu::new(
+                        gs,
+                        theta,
+                        ra,
+                        rb,
+                        v_b,
+                        l.decay_length_prefactor,
+                    )),
+                    CapillaryLaw::Willett => {
+                        Capillary::Willett(Willett::new(gs, theta, ra, rb, v_b))
+                    }
+                    CapillaryLaw::Lambert => {
+                        Capillary::Lambert(Lambert::new(gs, theta, ra, rb, v_b))
+                    }
+                };
+                WetPair {
+                    capillary,
+                    lubrication: Lubrication::new(l.viscosity, ra, rb, l.asperity),
+                    volume: v_b,
                 }
-            }
-            out
+            })
         });
         ContactModel {
             n_classes: nc,
             dt,
-            pairs: params
-                .pairs
-                .iter()
-                .map(|c| ContactLaw::new(c, dt))
-                .collect(),
+            pairs: symmetric_table(nc, |a, b| ContactLaw::new(&params.pairs[a * nc + b], dt)),
             walls: params
                 .walls
                 .iter()
