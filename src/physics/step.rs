@@ -367,9 +367,11 @@ pub struct Engine {
 }
 
 /// The force of pair (i, j) of storage particles, from the particle arrays.
-/// Every operation is exactly antisymmetric under swapping i and j, so the
-/// result does not depend on storage order; only the stored spring's sign
-/// does, which `State::active_contacts_by_id` and `rebuild_neighbours` account for.
+/// Every operation is exactly antisymmetric under swapping i and j, and the
+/// laws of classes (a, b) and (b, a) are the same bits (`ContactModel::new`
+/// mirrors them), so the result does not depend on storage order; only the
+/// stored spring's sign does, which `State::active_contacts_by_id` and
+/// `rebuild_neighbours` account for.
 /// `None` when the pair neither touches nor holds a bridge: its result is
 /// then the zero `ContactResult` (no force, no share, fresh history).
 #[inline(always)]
