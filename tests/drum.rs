@@ -160,3 +160,23 @@ fn three_thousand_particles_on_one_two_and_three_threads_agree_at_every_checkpoi
         assert_eq!(other.rows, rec.rows);
     }
 }
+
+/// A Hertz-Mindlin drum keeps its particles in: that law has no bound on its
+/// stability share, so every particle's exact sum is computed, with each
+/// facet contact's share at its overlap. (Before, a particle touching no
+/// facet got 0 x inf = NaN in the a-priori test and one touching a facet an
+/// infinite sum, whose guard scale 0 switched its contacts off: the first
+/// falling particle went through the wall, at step 7236 of this drum.)
+#[test]
+fn a_hertz_mindlin_drum_fills_settles_and_turns() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("validation/configs/hertz_mindlin_1mm.toml");
+    let mut c = config::parse(&std::fs::read_to_string(path).unwrap(), "hertz").unwrap();
+    c.particles.count = 300;
+    c.time.dt = Some(5e-6);
+    let mut sim = Simulation::new(resolve(&c).unwrap(), c.seed).unwrap();
+    sim.settle(|_| {}).unwrap();
+    sim.spin_up();
+    sim.run_steps(5000).unwrap();
+    sim.check_health().unwrap();
+}

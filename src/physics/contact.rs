@@ -272,6 +272,19 @@ impl ContactLaw {
         }
     }
 
+    /// (share, spring part) of one dry contact of this law at `gap` < 0 with
+    /// unscaled coefficients [kg], as [`evaluate`] gives them: the exact
+    /// term of the stability sums where [`Self::max_share`] has no bound.
+    pub fn share_at(&self, gap: f64, dt: f64) -> (f64, f64) {
+        let c_n = self.damping.applied(gap, self.m_eff, dt, true);
+        let (k_t, c_t) = self.tangential.coefficients(gap, self.m_eff, dt, true);
+        let k_n = self.elastic.stiffness(gap);
+        (
+            stability_share(c_n, c_t, k_n, k_t, dt),
+            spring_share(k_n, k_t, dt),
+        )
+    }
+
     /// The spring part of [`Self::max_share`] [kg] (infinite for Hertz-Mindlin).
     pub fn max_spring_share(&self, dt: f64) -> f64 {
         match (self.elastic, self.tangential) {

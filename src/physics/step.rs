@@ -8,9 +8,9 @@
 //!    enough to need a neighbour rebuild;
 //! 2. [`Engine::rebuild_neighbours`], only then: storage re-sorted by cell,
 //!    candidate pairs rebuilt, pair history carried over by particle ids;
-//! 3. [`Engine::pair_forces`]: every candidate pair's force, unscaled, into its
-//!    own slot of the pair buffer, and whether it interacts at all (history
-//!    read, not written);
+//! 3. [`Engine::pair_forces`]: for every candidate pair whether it interacts
+//!    (touches, or held a bridge), and the force of those that do, unscaled,
+//!    into their own slots of the pair buffer (history read, not written);
 //! 4. [`Engine::stability_sums`]: per particle at risk, its stability sum s_i
 //!    and guard factors (`damping.rs`); whether any exceeds the limit (skipped
 //!    when no particle is at risk);
@@ -233,8 +233,9 @@ pub struct Workspace {
     pair_force: Vec<PairForce>,
     /// Whether the pair interacts (touching or bridged) this step (pass 3).
     /// The force of the others would be exactly zero, so the gather skips
-    /// them: adding a zero changes no sum's bits (x + 0 = x; +0 + -0 = +0),
-    /// and nine in ten candidates of a flowing drum do not touch.
+    /// them: adding a zero changes no sum that does not hold -0 (and no sum
+    /// here does: they start at gravity x mass, whose g is not zero, or at a
+    /// share >= +0), and nine in ten candidates of a flowing drum do not touch.
     pair_active: Vec<bool>,
     /// Pair history after this step (committed in pass 5).
     pair_next: Vec<PairHistory>,
@@ -342,8 +343,13 @@ struct GuardTables {
 /// contacts over the mass, against the limit less a relative 1e-12, so that
 /// the rounding of a sum taken in another order can never hide a particle
 /// whose exact sum (`Engine::stability_sums`) exceeds the limit.
+/// A law without a bound (Hertz-Mindlin: `f64::INFINITY`) puts every
+/// particle at risk, so that its exact sums are always computed.
 #[inline]
 fn at_risk(pair_bound: f64, walls: u8, wall_share: f64, mass: f64) -> bool {
+    if !(pair_bound.is_finite() && wall_share.is_finite()) {
+        return true;
+    }
     (pair_bound + walls as f64 * wall_share) / mass > damping::STABILITY_LIMIT * (1.0 - 1e-12)
 }
 
@@ -419,8 +425,9 @@ fn pair_at(
 /// What pass 6 needs to turn one particle's facet contacts of this step
 /// (found in pass 1, drum frame) into forces in the lab frame.
 struct FacetContacts<'a> {
-    /// Drum frame to lab frame, and the drum's angular velocity [rad/s].
+    /// Drum frame to lab frame.
     rot: Rotation3<f64>,
+    /// The drum's angular velocity [rad/s].
     wall_omega: f64,
     /// The contact law of each class with a facet.
     laws: &'a [ContactLaw],
@@ -827,8 +834,9 @@ impl Engine {
         self.work.wall_history_count = state.walls.iter().map(|w| w.len).collect();
     }
 
-    /// Pass 3: every candidate pair's force with unscaled coefficients, each
-    /// into its own slot, with its next history and stability share; returns
+    /// Pass 3: whether each candidate pair interacts, and the force of those
+    /// that do with unscaled coefficients, each into its own slot; every
+    /// pair's next history and stability share (zero when it does not); returns
     /// the number of interacting (touching or bridged) pairs and whether any
     /// bridge formed or broke (before pass 5 commits; a sum and an `or`, so
     /// independent of how the pairs are split among threads).
@@ -944,6 +952,8 @@ impl Engine {
             &work.pair_active[..],
         );
         let (class, mass) = (&p.class[..], &p.mass[..]);
+        let (wall_hits, wall_laws, dt) =
+            (&work.wall_hits[..], &self.model.walls[..], self.params.dt);
         // The shares of a particle's pairs in pair order; a pair that does
         // not interact has share zero and is skipped (adding +0 changes no bit).
         let sum_of = |entries: &[u32], start: f64, shares: &[f64]| {
@@ -965,6 +975,7 @@ impl Engine {
                 let (first, len) = (c * chunk, factors.len());
                 let range = first..first + len;
                 let (at_risk, counts) = (&at_risk[range.clone()], &counts[range.clone()]);
+                let hits = &wall_hits[range.clone()];
                 let (class, mass) = (&class[range.clone()], &mass[range]);
                 let offsets = &index.offsets[first..first + len + 1];
                 let mut exceeded = false;
@@ -975,10 +986,21 @@ impl Engine {
                     }
                     let class = class[k] as usize;
                     let walls = counts[k] as f64;
+                    let (wall_term, wall_spring_term) = if wall_share[class].is_finite() {
+                        (walls * wall_share[class], walls * wall_spring_share[class])
+                    } else {
+                        // A law without a bound (Hertz): each facet contact's
+                        // share at its overlap.
+                        let law = &wall_laws[class];
+                        hits[k][..counts[k] as usize]
+                            .iter()
+                            .map(|h| law.share_at(-h.overlap, dt))
+                            .fold((0.0, 0.0), |(a, b), (s, k)| (a + s, b + k))
+                    };
                     let entries = &index.entries[offsets[k] as usize..offsets[k + 1] as usize];
-                    let s = sum_of(entries, walls * wall_share[class], shares) / mass[k];
+                    let s = sum_of(entries, wall_term, shares) / mass[k];
                     let springs = if split {
-                        sum_of(entries, walls * wall_spring_share[class], spring_shares) / mass[k]
+                        sum_of(entries, wall_spring_term, spring_shares) / mass[k]
                     } else {
                         0.0
                     };
