@@ -76,7 +76,9 @@ impl NeighbourList {
     /// whole plane of particles away (about 30,000 in the 100,000-particle
     /// drum, out of the core's cache). Depends only on positions and ids,
     /// never on the current storage order, and changes no bit of the state:
-    /// forces are summed by partner id, observables in id order. Returns
+    /// forces are summed by partner id, observables in id order, and a pair's
+    /// law is the same bits whichever of its particles comes first
+    /// (`ContactModel::new` mirrors the class-pair tables). Returns
     /// `perm`, new index k holding old index `perm[k]`.
     pub fn spatial_order(&self, positions: &[Vec3], id: &[u32]) -> Vec<u32> {
         let mut by_id = vec![0u32; id.len()];
