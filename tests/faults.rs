@@ -570,3 +570,152 @@ fn resume_at_another_time_step_is_recorded_and_the_same_one_is_no_change() {
         last.rotation
     );
 }
+
+/// `time.wet_dt` and `time.wet_guard`: a run that changes dt and guard at the
+/// wetting is bit for bit the study's branch of it (the plain run's pre-wetting
+/// checkpoint resumed with `--dt` and `--guard`), its dry part is the plain
+/// run's, and a resume of its own pre-wetting checkpoint makes the change too.
+#[test]
+fn a_wet_phase_at_another_dt_is_the_resumed_branch_bit_for_bit() {
+    use drum::config::schema::GuardMode;
+    use drum::simulation::Stop;
+    let mut plain = small();
+    plain.run.rotations = 1.5;
+    plain.wetting.as_mut().unwrap().after_rotations = 1.0;
+    let dt = drum::config::resolve(&plain).unwrap().dt;
+    let mut phased = plain.clone();
+    phased.time.wet_dt = Some(dt / 2.0);
+    phased.time.wet_guard = Some(GuardMode::DashpotsFirst);
+    let every_rotation = Some(CheckpointEvery::Rotations(1));
+    let run = |plan: Plan, rec: &mut Recorder| {
+        on_threads(2, || {
+            Run::prepare(plan).unwrap().execute(&mut [rec]).unwrap()
+        })
+    };
+
+    let mut phased_rec = Recorder::default();
+    let phased_run = Plan {
+        checkpoint_every: every_rotation,
+        ..Plan::pour(phased)
+    };
+    let phased_out = run(phased_run, &mut phased_rec);
+    let mut plain_rec = Recorder::default();
+    let dry_part = Plan {
+        checkpoint_every: every_rotation,
+        stop: Stop::AtRotation(1.0),
+        ..Plan::pour(plain.clone())
+    };
+    run(dry_part, &mut plain_rec);
+    let wetting_ckpt = |rec: &Recorder| {
+        rec.checkpoints
+            .iter()
+            .find(|c| c.snapshot.wetting.is_none() && (c.rotation - 1.0).abs() < 1e-3)
+            .cloned()
+            .unwrap_or_else(|| {
+                let seen: Vec<_> = rec
+                    .checkpoints
+                    .iter()
+                    .map(|c| (c.rotation, c.snapshot.wetting.is_some()))
+                    .collect();
+                panic!("no checkpoint at rotation 1 before the wetting: {seen:?}")
+            })
+    };
+    let (ours, theirs) = (wetting_ckpt(&phased_rec), wetting_ckpt(&plain_rec));
+    assert_eq!(
+        ours.state_blake3, theirs.state_blake3,
+        "the dry part differs"
+    );
+
+    let branch = Plan {
+        new_dt: Some(dt / 2.0),
+        new_guard: Some(GuardMode::DashpotsFirst),
+        ..Plan::resume(theirs)
+    };
+    let branch_out = run(branch, &mut Recorder::default());
+    assert_eq!(phased_out.final_hash, branch_out.final_hash);
+    let own_resume = run(Plan::resume(ours), &mut Recorder::default());
+    assert_eq!(phased_out.final_hash, own_resume.final_hash);
+
+    let plain_out = run(Plan::pour(plain), &mut Recorder::default());
+    assert_ne!(
+        phased_out.final_hash, plain_out.final_hash,
+        "the wet phase changed nothing"
+    );
+    assert!(
+        phased_rec
+            .messages
+            .iter()
+            .any(|m| m.starts_with("wet phase")),
+        "{:?}",
+        phased_rec.messages
+    );
+    // Time is continuous: the run ends at rotation 1.5, and its last half
+    // rotation took as many steps of dt/2 as a whole rotation of dt (the
+    // step counter was doubled at the change).
+    assert!(
+        (phased_out.rotation - 1.5).abs() < 1e-3,
+        "{}",
+        phased_out.rotation
+    );
+    let at_wetting = phased_rec
+        .rows
+        .iter()
+        .find(|row| (row.rotation - 1.0).abs() < 1e-3)
+        .unwrap()
+        .step;
+    let spr = drum::config::resolve(&small()).unwrap().steps_per_rotation;
+    let wet_half = phased_out.step as f64 - 2.0 * at_wetting as f64;
+    assert!(
+        (wet_half - spr).abs() <= 1.0,
+        "{wet_half} steps of dt/2 for half a rotation, spr {spr}"
+    );
+}
+
+/// `time.wet_dt` outside (0, time.dt], or a wet phase without `[wetting]`,
+/// is refused naming the key.
+#[test]
+fn a_wet_dt_out_of_range_or_without_wetting_is_refused() {
+    let mut c = small();
+    let dt = drum::config::resolve(&c).unwrap().dt;
+    c.time.wet_dt = Some(2.0 * dt);
+    let e = drum::config::resolve(&c).unwrap_err();
+    assert_eq!(e.key, "time.wet_dt", "{e}");
+    assert!(e.to_string().contains("allowed range"), "{e}");
+    c.time.wet_dt = Some(0.0);
+    assert_eq!(drum::config::resolve(&c).unwrap_err().key, "time.wet_dt");
+    c.time.wet_dt = Some(dt / 4.0);
+    c.wetting = None;
+    let e = drum::config::resolve(&c).unwrap_err();
+    assert!(
+        e.key == "time.wet_dt" && e.to_string().contains("[wetting]"),
+        "{e}"
+    );
+}
+
+/// The cost estimate counts the rotations after the wetting at `time.wet_dt`.
+#[test]
+fn the_cost_of_a_wet_phase_counts_its_finer_steps() {
+    let mut c = small();
+    c.run.rotations = 1.5;
+    c.wetting.as_mut().unwrap().after_rotations = 1.0;
+    let plain = drum::config::resolve(&c).unwrap();
+    c.time.wet_dt = Some(plain.dt / 4.0);
+    let phased = drum::config::resolve(&c).unwrap();
+    let spr = plain.steps_per_rotation;
+    let cost = drum::simulation::Cost::of(&phased, None, 1.5);
+    assert!(
+        (cost.rotation_steps - (spr + 0.5 * 4.0 * spr)).abs() < 1e-6 * spr,
+        "{cost:?}"
+    );
+    assert_eq!(cost.wet_steps_per_rotation, Some(4.0 * spr));
+    // A start past the wetting rotation counts only wet rotations.
+    let late = drum::simulation::Cost::of(&phased, Some(1.2), 1.5);
+    assert!(
+        (late.rotation_steps - 0.3 * 4.0 * spr).abs() < 1e-6 * spr,
+        "{late:?}"
+    );
+    assert_eq!(
+        drum::simulation::Cost::of(&plain, None, 1.5).wet_steps_per_rotation,
+        None
+    );
+}

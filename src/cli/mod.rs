@@ -171,9 +171,13 @@ pub fn cost_report(cost: &crate::simulation::Cost, threads: usize) -> (String, b
     let (speed, source) = measured_speed(threads);
     let hours = cost.particle_steps / speed / 3600.0;
     let mut text = format!(
-        "cost: {:.3e} steps ({:.0} per rotation{}), {:.3e} particle-steps; about {} at {speed:.3e} particle-steps/s ({source})",
+        "cost: {:.3e} steps ({:.0} per rotation{}{}), {:.3e} particle-steps; about {} at {speed:.3e} particle-steps/s ({source})",
         cost.settle_steps + cost.rotation_steps,
         cost.steps_per_rotation,
+        match cost.wet_steps_per_rotation {
+            Some(w) => format!(", {w:.0} per wet rotation"),
+            None => String::new(),
+        },
         if cost.settle_steps > 0.0 {
             format!(", settling at least {:.3e}", cost.settle_steps)
         } else {

@@ -162,6 +162,17 @@ pub struct WettingParams {
     pub free_wet: usize,
 }
 
+/// The time step and guard a run changes to at the wetting (`time.wet_dt`,
+/// `time.wet_guard`), present only when one of them differs from `dt` and
+/// `guard`: the dry rotations prepare the bed, the wet flow is resolved at
+/// the finer step (`simulation::Run` makes the change as a `--dt` resume would).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct WetPhase {
+    pub dt: f64,
+    #[serde(skip_serializing_if = "GuardMode::is_uniform")]
+    pub guard: GuardMode,
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct Params {
     pub classes: Vec<SizeClass>,
@@ -198,6 +209,9 @@ pub struct Params {
     pub granule_interval_steps: u64,
     pub liquid: Option<LiquidParams>,
     pub wetting: Option<WettingParams>,
+    /// Another dt or guard from the wetting on (absent: `dt` and `guard` throughout).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wet_phase: Option<WetPhase>,
 }
 
 impl Params {
@@ -785,11 +799,17 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
         ));
     }
     let granule_interval_steps = granule_interval_steps(samples, period / dt);
+    let wet_phase = resolve_wet_phase(t, dt, wetting.as_ref())?;
     // The most steps a run of this configuration can take (settling at its
-    // longest, then the rotations): refused above MAX_RUN_STEPS, which no
-    // machine finishes (10^11 steps of 5000 particles at 10^7 particle-steps
-    // per second is 1.6 years).
-    let max_steps = (settle_max * fall_time + rotations * period) / dt;
+    // longest, then the rotations, those after the wetting at its dt):
+    // refused above MAX_RUN_STEPS, which no machine finishes (10^11 steps of
+    // 5000 particles at 10^7 particle-steps per second is 1.6 years).
+    let (wet_rotations, wet_dt) = match (&wetting, &wet_phase) {
+        (Some(w), Some(phase)) => ((rotations - w.after_rotations).max(0.0), phase.dt),
+        _ => (0.0, dt),
+    };
+    let max_steps = (settle_max * fall_time + (rotations - wet_rotations) * period) / dt
+        + wet_rotations * period / wet_dt;
     if max_steps.is_nan() || max_steps > MAX_RUN_STEPS {
         return Err(ConfigError::new(
             "time.dt",
@@ -834,7 +854,35 @@ pub fn resolve(config: &Config) -> Result<Params, ConfigError> {
         granule_interval_steps,
         liquid,
         wetting,
+        wet_phase,
     })
+}
+
+/// `time.wet_dt` and `time.wet_guard`: only with a `[wetting]` table, and a
+/// wet dt in (0, dt] (the wet flow is the part to resolve finer); `None`
+/// when neither changes anything.
+fn resolve_wet_phase(
+    t: &crate::config::schema::TimeConfig,
+    dt: f64,
+    wetting: Option<&WettingParams>,
+) -> Result<Option<WetPhase>, ConfigError> {
+    let key = match (t.wet_dt, t.wet_guard) {
+        (None, None) => return Ok(None),
+        (Some(_), _) => "time.wet_dt",
+        (None, Some(_)) => "time.wet_guard",
+    };
+    if wetting.is_none() {
+        return Err(ConfigError::new(
+            key,
+            "applies from the wetting on, and this configuration has no [wetting] table",
+        ));
+    }
+    let wet_dt = match t.wet_dt {
+        Some(v) => check_open_low("time.wet_dt", v, 0.0, dt)?,
+        None => dt,
+    };
+    let guard = t.wet_guard.unwrap_or(t.guard);
+    Ok((wet_dt != dt || guard != t.guard).then_some(WetPhase { dt: wet_dt, guard }))
 }
 
 #[cfg(test)]

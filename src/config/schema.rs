@@ -280,6 +280,15 @@ pub struct TimeConfig {
     /// configurations (and their hashes) stay as they were.
     #[serde(default, skip_serializing_if = "GuardMode::is_uniform")]
     pub guard: GuardMode,
+    /// Time step [s] from the wetting on; absent: `dt` throughout. The
+    /// convergence study's protocol: the dry rotations at `dt`, the wet flow
+    /// at this finer step (the run changes dt at `wetting.after_rotations`
+    /// as `drum resume --dt` does, and says so in its log).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wet_dt: Option<f64>,
+    /// Stability guard from the wetting on; absent: `guard` throughout.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wet_guard: Option<GuardMode>,
 }
 
 impl GuardMode {
@@ -308,6 +317,8 @@ impl Default for TimeConfig {
             dt: None,
             dt_per_collision_time: default_dt_fraction(),
             guard: GuardMode::default(),
+            wet_dt: None,
+            wet_guard: None,
         }
     }
 }

@@ -358,7 +358,7 @@ impl Simulation {
         mut progress: impl FnMut(u64),
     ) -> Result<(), RunError> {
         let end = self.rotation_step(until_rotation);
-        self.rotate_with(end, None, 0, &mut |sim, milestone| {
+        self.rotate_with(end, true, None, 0, &mut |sim, milestone| {
             match milestone {
                 Milestone::Row(row) => on_row(sim, row)?,
                 Milestone::Wetted(w) => on_wet(w),
@@ -374,10 +374,14 @@ impl Simulation {
     /// spin-up, `frames_per_rotation` evenly spaced `Milestone::Frame`s per
     /// rotation, a `Milestone::Progress` every health check. The callback
     /// returns whether to go on: `Ok(false)` stops the run after that
-    /// milestone (early stop: deadline, interruption).
+    /// milestone (early stop: deadline, interruption). With `wet` the
+    /// particles are wetted when `wetting.after_rotations` is reached; without
+    /// it the wetting is left pending, for a caller that changes dt at it
+    /// first (`time.wet_dt`).
     pub fn rotate_with(
         &mut self,
         end: u64,
+        wet: bool,
         checkpoint_steps: Option<u64>,
         frames_per_rotation: u64,
         on: &mut dyn FnMut(&mut Self, Milestone) -> Result<bool, RunError>,
@@ -387,6 +391,7 @@ impl Simulation {
             .params()
             .wetting
             .as_ref()
+            .filter(|_| wet)
             .map(|w| self.rotation_step(w.after_rotations));
         let next_checkpoint =
             |step: u64, spin: u64| checkpoint_steps.map(|n| spin + ((step - spin) / n + 1) * n);

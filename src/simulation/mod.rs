@@ -15,11 +15,12 @@ pub mod observer;
 pub use checkpoint::{Checkpoint, CheckpointEvery};
 pub use observer::{CheckpointReason, Observer, Progress, Recorder, Tables};
 
+use crate::config::resolve::WetPhase;
 use crate::config::schema::GuardMode;
 use crate::config::{self, resolve, Config, ConfigError, Params};
 use crate::model::hash::state_blake3;
 use crate::model::Phase;
-use crate::physics::StepTotals;
+use crate::physics::{Engine, StepTotals};
 use crate::scenario::run::{Milestone, RunError, Simulation};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -165,6 +166,8 @@ pub struct Run {
     pub dt_change: Option<(f64, f64)>,
     /// `(old, new)` when a resume changed the stability guard.
     pub guard_change: Option<(GuardMode, GuardMode)>,
+    /// The wet-phase keys a resume's `--dt` or `--guard` replaced.
+    pub replaced_wet_keys: Vec<&'static str>,
     deadline: Option<Instant>,
     interrupt: Option<Arc<AtomicBool>>,
 }
@@ -175,6 +178,7 @@ impl Run {
     pub fn prepare(plan: Plan) -> Result<Run, RunFailure> {
         let mut dt_change = None;
         let mut guard_change = None;
+        let mut replaced_wet_keys = Vec::new();
         let (config, sim, tables, resumed_from, inherited) = match plan.start {
             Start::Pour(config) => {
                 let config = *config;
@@ -194,10 +198,18 @@ impl Run {
                 let mut config = config::parse(&ckpt.config_toml, "checkpoint config_toml")?;
                 let mut state = state;
                 let old_dt = resolve(&config)?.dt;
+                // A resume's dt and guard hold for the rest of the run: they
+                // replace a wet phase's too (`time.wet_dt`, `time.wet_guard`).
+                if plan.new_dt.is_some() && config.time.wet_dt.take().is_some() {
+                    replaced_wet_keys.push("time.wet_dt");
+                }
                 if let Some(new_dt) = plan.new_dt.filter(|&d| d != old_dt) {
                     config.time.dt = Some(new_dt);
                     rescale_steps(&mut state, old_dt / new_dt);
                     dt_change = Some((old_dt, new_dt));
+                }
+                if plan.new_guard.is_some() && config.time.wet_guard.take().is_some() {
+                    replaced_wet_keys.push("time.wet_guard");
                 }
                 let old_guard = config.time.guard;
                 if let Some(new_guard) = plan.new_guard.filter(|&g| g != old_guard) {
@@ -250,6 +262,7 @@ impl Run {
             resumed_from,
             dt_change,
             guard_change,
+            replaced_wet_keys,
             deadline: plan.deadline,
             interrupt: plan.interrupt,
         })
@@ -312,6 +325,15 @@ impl Run {
                 ),
             );
         }
+        if !self.replaced_wet_keys.is_empty() {
+            say(
+                observers,
+                &format!(
+                    "note: the resume's --dt/--guard hold for the rest of the run and replace the checkpoint's {}",
+                    self.replaced_wet_keys.join(" and ")
+                ),
+            );
+        }
         if let Some(from) = &self.resumed_from {
             if from.program_version != checkpoint::program_version() {
                 say(
@@ -357,7 +379,7 @@ impl Run {
             stopped,
             final_hash: state_blake3(&self.sim.state),
             step: self.sim.state.step,
-            rotation: self.sim.state.rotations(p.steps_per_rotation),
+            rotation: self.sim.state.rotations(self.params.steps_per_rotation),
             tables: self.tables.clone(),
             totals: self.sim.totals,
         };
@@ -387,7 +409,97 @@ impl Run {
 
     /// Rotates to `until_rotation`: rows at whole rotations, checkpoints at
     /// the cadence, frames, wetting; early stop at the deadline or interrupt.
+    /// With a wet phase (`time.wet_dt`, `time.wet_guard`) still ahead, first
+    /// up to the wetting, then the change of dt and guard, then the rest.
     fn rotate(&mut self, observers: &mut [&mut dyn Observer]) -> Result<StopReason, RunFailure> {
+        let start_rotation = self.sim.state.rotations(self.params.steps_per_rotation);
+        if let (Some(phase), Some(w)) = (self.params.wet_phase, &self.params.wetting) {
+            if self.sim.state.wetting.is_none() && w.after_rotations < self.until_rotation {
+                let wet_end = self.sim.rotation_step(w.after_rotations);
+                if let Some(reason) = self.rotate_to(wet_end, false, start_rotation, observers)? {
+                    return self.stop_early(reason, observers);
+                }
+                self.enter_wet_phase(phase, observers)?;
+            }
+        }
+        let end = self.sim.rotation_step(self.until_rotation);
+        match self.rotate_to(end, true, start_rotation, observers)? {
+            Some(reason) => self.stop_early(reason, observers),
+            None => Ok(StopReason::Completed),
+        }
+    }
+
+    /// The change to the wet phase's dt and guard at the wetting: the very
+    /// change `drum resume --dt --guard` makes from the wetting checkpoint
+    /// (step counters rescaled, a fresh engine, forces recomputed before the
+    /// wetting), so that a run of the protocol is bit for bit a study branch.
+    fn enter_wet_phase(
+        &mut self,
+        phase: WetPhase,
+        observers: &mut [&mut dyn Observer],
+    ) -> Result<(), RunFailure> {
+        let (old_dt, old_guard) = (self.params.dt, self.params.guard);
+        self.config.time.dt = Some(phase.dt);
+        self.config.time.guard = phase.guard;
+        let params = resolve(&self.config)?;
+        rescale_steps(&mut self.sim.state, old_dt / phase.dt);
+        self.sim.engine = Engine::new(params.clone(), self.sim.state.particles.len());
+        self.sim.engine.initial_forces(&mut self.sim.state);
+        self.params = params;
+        let line = format!(
+            "wet phase (time.wet_dt, time.wet_guard): dt {old_dt:.6e} s -> {:.6e} s (ratio {:.6}), time.guard {} -> {}; step counters rescaled (step {}), forces recomputed",
+            phase.dt,
+            old_dt / phase.dt,
+            old_guard.name(),
+            phase.guard.name(),
+            self.sim.state.step
+        );
+        let stability = stability_text(&self.params);
+        for o in observers.iter_mut() {
+            o.message(&line);
+            o.message(&stability);
+        }
+        Ok(())
+    }
+
+    /// An early stop: a checkpoint of the current state, and the reason.
+    fn stop_early(
+        &mut self,
+        reason: StopReason,
+        observers: &mut [&mut dyn Observer],
+    ) -> Result<StopReason, RunFailure> {
+        let Run {
+            config,
+            params,
+            sim,
+            tables,
+            checkpoint_every,
+            ..
+        } = self;
+        let why = CheckpointReason::Stop;
+        checkpoint(
+            sim,
+            params,
+            config,
+            tables,
+            *checkpoint_every,
+            observers,
+            why,
+        )?;
+        Ok(reason)
+    }
+
+    /// Rotates to step `end` (`wet`: applying the wetting when it is due;
+    /// otherwise stopping before it); `Some` reason on an early stop, whose
+    /// checkpoint the caller writes. Progress is reported as the fraction of
+    /// the rotations from `start_rotation` to `until_rotation`.
+    fn rotate_to(
+        &mut self,
+        end: u64,
+        wet: bool,
+        start_rotation: f64,
+        observers: &mut [&mut dyn Observer],
+    ) -> Result<Option<StopReason>, RunFailure> {
         let Run {
             config,
             params: p,
@@ -400,8 +512,7 @@ impl Run {
             ..
         } = self;
         let cadence = *checkpoint_every;
-        let start = sim.state.step;
-        let end = sim.rotation_step(*until_rotation);
+        let until = *until_rotation;
         let wet_at = p.wetting.as_ref().map_or(0.0, |w| w.after_rotations);
         let (step_cadence, rotation_cadence) = match cadence {
             Some(CheckpointEvery::Steps(n)) => (Some(n), None),
@@ -418,7 +529,8 @@ impl Run {
                     let pr = Progress {
                         phase: "rotating",
                         step: sim.state.step,
-                        fraction: (sim.state.step - start) as f64 / (end - start).max(1) as f64,
+                        fraction: (sim.state.rotations(p.steps_per_rotation) - start_rotation)
+                            / (until - start_rotation),
                     };
                     for o in observers.iter_mut() {
                         o.progress(&pr);
@@ -472,6 +584,7 @@ impl Run {
         };
         let result = sim.rotate_with(
             end,
+            wet,
             step_cadence,
             p.frames_per_rotation,
             &mut |sim, milestone| {
@@ -486,14 +599,7 @@ impl Run {
             return Err(f);
         }
         result?;
-        match stop_early {
-            Some(reason) => {
-                let why = CheckpointReason::Stop;
-                checkpoint(sim, p, config, tables, cadence, observers, why)?;
-                Ok(reason)
-            }
-            None => Ok(StopReason::Completed),
-        }
+        Ok(stop_early)
     }
 }
 
@@ -568,6 +674,8 @@ pub struct Cost {
     pub particle_steps: f64,
     /// t_c / dt of the smallest pair.
     pub steps_per_collision: f64,
+    /// Steps per rotation after the wetting, when `time.wet_dt` changes dt there.
+    pub wet_steps_per_rotation: Option<f64>,
 }
 
 impl Cost {
@@ -578,13 +686,26 @@ impl Cost {
             None => params.settle_min_time / params.dt,
             Some(_) => 0.0,
         };
-        let rotation_steps = (until_rotation - from_rotation.unwrap_or(0.0)).max(0.0) * spr;
+        let from = from_rotation.unwrap_or(0.0);
+        // With a wet phase ahead, the rotations after the wetting at its dt.
+        let wet = match (&params.wetting, params.wet_phase) {
+            (Some(w), Some(phase)) => Some((w.after_rotations, spr * params.dt / phase.dt)),
+            _ => None,
+        };
+        let rotation_steps = match wet {
+            Some((wet_at, wet_spr)) => {
+                let dry_end = wet_at.clamp(from, until_rotation.max(from));
+                (dry_end - from) * spr + (until_rotation - dry_end).max(0.0) * wet_spr
+            }
+            None => (until_rotation - from).max(0.0) * spr,
+        };
         Cost {
             steps_per_rotation: spr,
             settle_steps,
             rotation_steps,
             particle_steps: (settle_steps + rotation_steps) * params.n_particles() as f64,
             steps_per_collision: params.time_scales.collision_time_min / params.dt,
+            wet_steps_per_rotation: wet.map(|(_, wet_spr)| wet_spr),
         }
     }
 }
@@ -622,12 +743,21 @@ pub fn stability_text(p: &Params) -> String {
         }
     };
     format!(
-        "time step dt = {:.4e} s; smallest-pair collision time t_c = {:.4e} s (t_c/dt = {:.2})\n\
+        "time step dt = {:.4e} s; smallest-pair collision time t_c = {:.4e} s (t_c/dt = {:.2}){}\n\
          stability: sqrt(k_n/m_eff) dt = {:.3} (limit 2), sqrt(k_t/m_t) dt = {:.3} (limit 2), omega dt = {:.3e} rad\n\
          damping: gamma_n dt/m_eff = {:.3} ({}), gamma_t dt/m_t = {:.3} ({}), lubrication at contact c dt/m_eff = {:.3} ({}); stability sum bound {:.3} (limit 0.9) -> guard {}",
         p.dt,
         ts.collision_time_min,
         ts.collision_time_min / p.dt,
+        match p.wet_phase {
+            Some(w) => format!(
+                "; from the wetting on dt = {:.4e} s (t_c/dt = {:.2}), guard {}",
+                w.dt,
+                ts.collision_time_min / w.dt,
+                w.guard.name()
+            ),
+            None => String::new(),
+        },
         ts.normal_spring_ratio,
         ts.tangential_spring_ratio,
         ts.omega_dt,
