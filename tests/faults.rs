@@ -719,3 +719,63 @@ fn the_cost_of_a_wet_phase_counts_its_finer_steps() {
         None
     );
 }
+
+/// A wet phase that starts between whole rotations adds no summary row at
+/// the change, its trajectory's drum turns at the same rate before and after
+/// the change of dt, and a run that ends where the wetting is due ends dry.
+#[test]
+fn a_wet_phase_between_rotations_keeps_the_rows_and_the_drum_angle() {
+    let dir = Scratch::new("faults", "wet_phase_frames");
+    let mut c = small();
+    c.run.rotations = 1.0;
+    c.run.frames_per_rotation = 8;
+    let dt = drum::config::resolve(&c).unwrap().dt;
+    c.time.wet_dt = Some(dt / 2.0);
+    let out = dir.join("run");
+    let rec = on_threads(2, || {
+        let run = Run::prepare(Plan::pour(c.clone())).unwrap();
+        let mut writer = RunDirWriter::create(&out, false, &run.config, &run.params).unwrap();
+        let mut rec = Recorder::default();
+        run.execute(&mut [&mut writer, &mut rec]).unwrap();
+        rec
+    });
+    assert!(rec.wetted.is_some());
+    let rotations: Vec<f64> = rec.rows.iter().map(|r| r.rotation).collect();
+    assert!(
+        rotations.len() == 1 && (rotations[0] - 1.0).abs() < 1e-3,
+        "rows at {rotations:?}: one at the end only"
+    );
+    let file = hdf5_metno::File::open(out.join("trajectory.h5")).unwrap();
+    let angle: Vec<f64> = file
+        .dataset("drum/angle/value")
+        .unwrap()
+        .read_raw()
+        .unwrap();
+    assert!(angle.len() >= 7, "{} frames", angle.len());
+    let per_frame = 2.0 * std::f64::consts::PI / 8.0;
+    for w in angle.windows(2) {
+        // Frame steps are whole steps: within a few steps of a turn.
+        assert!(((w[1] - w[0]) - per_frame).abs() < 1e-3, "angles {angle:?}");
+    }
+
+    let mut rec = Recorder::default();
+    let to_wetting = Plan {
+        stop: drum::simulation::Stop::AtRotation(0.5),
+        ..Plan::pour(small())
+    };
+    on_threads(2, || {
+        Run::prepare(to_wetting)
+            .unwrap()
+            .execute(&mut [&mut rec])
+            .unwrap()
+    });
+    assert!(
+        rec.wetted.is_none(),
+        "a run that ends at the wetting rotation stays dry"
+    );
+    assert!(
+        rec.messages.iter().any(|m| m.contains("it stays dry")),
+        "{:?}",
+        rec.messages
+    );
+}

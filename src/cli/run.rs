@@ -72,9 +72,9 @@ pub struct ConsoleProgress {
     pub bar: indicatif::ProgressBar,
     terminal: bool,
     particles: usize,
-    started: Instant,
     last_line: Instant,
-    start_step: Option<u64>,
+    /// Steps run, fraction and instant at the first rotating progress.
+    rotating_from: Option<(u64, f64, Instant)>,
 }
 
 /// Seconds between plain progress lines when stderr is not a terminal.
@@ -97,9 +97,8 @@ impl ConsoleProgress {
             bar,
             terminal,
             particles,
-            started: Instant::now(),
             last_line: Instant::now(),
-            start_step: None,
+            rotating_from: None,
         }
     }
 
@@ -115,15 +114,26 @@ impl Observer for ConsoleProgress {
         self.bar.set_message(p.phase);
         self.bar
             .set_position((p.fraction.clamp(0.0, 1.0) * 1000.0) as u64);
-        let start = *self.start_step.get_or_insert(p.step);
+        // Speed and eta from the first rotating progress on, by the steps run
+        // (not `step`, which a change of dt rescales).
+        if p.phase == "rotating" && self.rotating_from.is_none() {
+            self.rotating_from = Some((p.steps_run, p.fraction, Instant::now()));
+        }
         if !self.terminal && self.last_line.elapsed().as_secs_f64() >= PLAIN_PROGRESS_EVERY_S {
             self.last_line = Instant::now();
-            let wall = self.started.elapsed().as_secs_f64();
-            let speed = (p.step - start) as f64 * self.particles as f64 / wall.max(1e-9);
-            let eta = if p.fraction > 0.0 && p.phase == "rotating" {
-                format!("{:.0} s", wall * (1.0 - p.fraction) / p.fraction)
-            } else {
-                "unknown".into()
+            let (speed, eta) = match self.rotating_from {
+                Some((steps0, fraction0, since)) if p.phase == "rotating" => {
+                    let wall = since.elapsed().as_secs_f64().max(1e-9);
+                    let speed = (p.steps_run - steps0) as f64 * self.particles as f64 / wall;
+                    let done = p.fraction - fraction0;
+                    let eta = if done > 0.0 {
+                        format!("{:.0} s", wall * (1.0 - p.fraction) / done)
+                    } else {
+                        "unknown".into()
+                    };
+                    (speed, eta)
+                }
+                _ => (0.0, "unknown".into()),
             };
             println!(
                 "progress: {} step {} ({:.1} %), {:.3e} particle-steps/s, eta {eta}",

@@ -156,6 +156,13 @@ impl Observer for RunDirWriter {
         Ok(())
     }
 
+    fn time_step_changed(&mut self, dt: f64) {
+        self.drum.dt = dt;
+        if let Some(t) = self.trajectory.as_mut() {
+            t.set_dt(dt);
+        }
+    }
+
     fn frame(&mut self, state: &State, time: f64) -> Result<(), RunError> {
         match self.trajectory.as_mut() {
             Some(t) => t.append(state, time).map_err(RunError),

@@ -236,6 +236,12 @@ impl TrajectoryWriter {
         })
     }
 
+    /// Frames from now on are of steps of `dt` [s] (the run changed its
+    /// time step): the drum angle is taken with it.
+    pub fn set_dt(&mut self, dt: f64) {
+        self.drum.frames.dt = dt;
+    }
+
     /// Appends the current state as one frame.
     pub fn append(&mut self, state: &State, time: f64) -> Result<(), String> {
         let p = &state.particles;

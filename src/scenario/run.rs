@@ -406,6 +406,10 @@ impl Simulation {
             k += 1.0;
         }
         loop {
+            // (A run that ends where the wetting is due ends dry.)
+            if self.state.step >= end {
+                break;
+            }
             if let Some(ws) = wet_step {
                 if self.state.wetting.is_none() && self.state.step >= ws {
                     let report = self.wet();
@@ -414,11 +418,14 @@ impl Simulation {
                     }
                 }
             }
-            if self.state.step >= end {
-                break;
-            }
-            let boundary = self.rotation_step(k).min(end);
-            let mut target = boundary;
+            // The end of the run has a row; a stop before the wetting
+            // (`wet` false) only at a whole rotation.
+            let boundary = if wet {
+                self.rotation_step(k).min(end)
+            } else {
+                self.rotation_step(k)
+            };
+            let mut target = boundary.min(end);
             if let Some(ws) = wet_step {
                 if self.state.wetting.is_none() && ws > self.state.step {
                     target = target.min(ws);

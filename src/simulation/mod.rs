@@ -200,7 +200,8 @@ impl Run {
                 let old_dt = resolve(&config)?.dt;
                 // A resume's dt and guard hold for the rest of the run: they
                 // replace a wet phase's too (`time.wet_dt`, `time.wet_guard`).
-                if plan.new_dt.is_some() && config.time.wet_dt.take().is_some() {
+                let wet_pending = state.wetting.is_none() && config.wetting.is_some();
+                if plan.new_dt.is_some() && config.time.wet_dt.take().is_some() && wet_pending {
                     replaced_wet_keys.push("time.wet_dt");
                 }
                 if let Some(new_dt) = plan.new_dt.filter(|&d| d != old_dt) {
@@ -208,7 +209,8 @@ impl Run {
                     rescale_steps(&mut state, old_dt / new_dt);
                     dt_change = Some((old_dt, new_dt));
                 }
-                if plan.new_guard.is_some() && config.time.wet_guard.take().is_some() {
+                if plan.new_guard.is_some() && config.time.wet_guard.take().is_some() && wet_pending
+                {
                     replaced_wet_keys.push("time.wet_guard");
                 }
                 let old_guard = config.time.guard;
@@ -238,6 +240,10 @@ impl Run {
             }
         };
         let params = sim.params().clone();
+        if let Some(phase) = params.wet_phase {
+            // Refused now rather than at the wetting.
+            resolve(&wet_phase_config(&config, phase))?;
+        }
         let start_rotation = resumed_from.as_ref().map_or(0.0, |r| r.rotation);
         let until_rotation = match plan.stop {
             Stop::ConfigRotations => params.rotations,
@@ -352,6 +358,7 @@ impl Run {
                     let pr = Progress {
                         phase: "settling",
                         step: 0,
+                        steps_run: 0,
                         fraction: f.min(1.0),
                     };
                     for o in obs.iter_mut() {
@@ -413,17 +420,23 @@ impl Run {
     /// up to the wetting, then the change of dt and guard, then the rest.
     fn rotate(&mut self, observers: &mut [&mut dyn Observer]) -> Result<StopReason, RunFailure> {
         let start_rotation = self.sim.state.rotations(self.params.steps_per_rotation);
+        let planned = Planned {
+            steps_run_before: self.sim.totals.steps,
+            steps: Cost::of(&self.params, Some(start_rotation), self.until_rotation)
+                .rotation_steps
+                .max(1.0),
+        };
         if let (Some(phase), Some(w)) = (self.params.wet_phase, &self.params.wetting) {
             if self.sim.state.wetting.is_none() && w.after_rotations < self.until_rotation {
                 let wet_end = self.sim.rotation_step(w.after_rotations);
-                if let Some(reason) = self.rotate_to(wet_end, false, start_rotation, observers)? {
+                if let Some(reason) = self.rotate_to(wet_end, false, planned, observers)? {
                     return self.stop_early(reason, observers);
                 }
                 self.enter_wet_phase(phase, observers)?;
             }
         }
         let end = self.sim.rotation_step(self.until_rotation);
-        match self.rotate_to(end, true, start_rotation, observers)? {
+        match self.rotate_to(end, true, planned, observers)? {
             Some(reason) => self.stop_early(reason, observers),
             None => Ok(StopReason::Completed),
         }
@@ -439,8 +452,7 @@ impl Run {
         observers: &mut [&mut dyn Observer],
     ) -> Result<(), RunFailure> {
         let (old_dt, old_guard) = (self.params.dt, self.params.guard);
-        self.config.time.dt = Some(phase.dt);
-        self.config.time.guard = phase.guard;
+        self.config = wet_phase_config(&self.config, phase);
         let params = resolve(&self.config)?;
         rescale_steps(&mut self.sim.state, old_dt / phase.dt);
         self.sim.engine = Engine::new(params.clone(), self.sim.state.particles.len());
@@ -456,6 +468,7 @@ impl Run {
         );
         let stability = stability_text(&self.params);
         for o in observers.iter_mut() {
+            o.time_step_changed(phase.dt);
             o.message(&line);
             o.message(&stability);
         }
@@ -489,15 +502,15 @@ impl Run {
         Ok(reason)
     }
 
-    /// Rotates to step `end` (`wet`: applying the wetting when it is due;
-    /// otherwise stopping before it); `Some` reason on an early stop, whose
-    /// checkpoint the caller writes. Progress is reported as the fraction of
-    /// the rotations from `start_rotation` to `until_rotation`.
+    /// Rotates to step `end` (`wet`: applying the wetting when it is due and
+    /// ending with a row; otherwise stopping before the wetting, for the
+    /// change of dt); `Some` reason on an early stop, whose checkpoint the
+    /// caller writes. Progress is the fraction of the `planned` steps run.
     fn rotate_to(
         &mut self,
         end: u64,
         wet: bool,
-        start_rotation: f64,
+        planned: Planned,
         observers: &mut [&mut dyn Observer],
     ) -> Result<Option<StopReason>, RunFailure> {
         let Run {
@@ -505,14 +518,12 @@ impl Run {
             params: p,
             sim,
             tables,
-            until_rotation,
             checkpoint_every,
             deadline,
             interrupt,
             ..
         } = self;
         let cadence = *checkpoint_every;
-        let until = *until_rotation;
         let wet_at = p.wetting.as_ref().map_or(0.0, |w| w.after_rotations);
         let (step_cadence, rotation_cadence) = match cadence {
             Some(CheckpointEvery::Steps(n)) => (Some(n), None),
@@ -529,8 +540,9 @@ impl Run {
                     let pr = Progress {
                         phase: "rotating",
                         step: sim.state.step,
-                        fraction: (sim.state.rotations(p.steps_per_rotation) - start_rotation)
-                            / (until - start_rotation),
+                        steps_run: sim.totals.steps,
+                        fraction: (sim.totals.steps - planned.steps_run_before) as f64
+                            / planned.steps,
                     };
                     for o in observers.iter_mut() {
                         o.progress(&pr);
@@ -601,6 +613,24 @@ impl Run {
         result?;
         Ok(stop_early)
     }
+}
+
+/// The configuration of the wet phase: `time.dt` and `time.guard` are the
+/// wet ones (its checkpoints then resume without a second change).
+fn wet_phase_config(config: &Config, phase: WetPhase) -> Config {
+    let mut c = config.clone();
+    c.time.dt = Some(phase.dt);
+    c.time.guard = phase.guard;
+    c
+}
+
+/// What a run's progress is measured against: the steps it plans while
+/// rotating (`Cost::of`, a finer wet phase counted at its dt) and the step
+/// total it started from.
+#[derive(Debug, Clone, Copy)]
+struct Planned {
+    steps_run_before: u64,
+    steps: f64,
 }
 
 /// Takes the simulation's pending events into the tables and hands a
@@ -705,7 +735,9 @@ impl Cost {
             rotation_steps,
             particle_steps: (settle_steps + rotation_steps) * params.n_particles() as f64,
             steps_per_collision: params.time_scales.collision_time_min / params.dt,
-            wet_steps_per_rotation: wet.map(|(_, wet_spr)| wet_spr),
+            wet_steps_per_rotation: wet
+                .filter(|&(wet_at, _)| until_rotation > wet_at)
+                .map(|(_, wet_spr)| wet_spr),
         }
     }
 }

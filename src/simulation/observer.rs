@@ -33,7 +33,12 @@ pub enum CheckpointReason {
 pub struct Progress {
     pub phase: &'static str,
     pub step: u64,
-    /// Fraction of the current phase done, 0 to 1.
+    /// Steps this process has run while rotating: unlike `step`, not
+    /// rescaled when the run changes dt (`time.wet_dt`), so a speed can be
+    /// taken from it (0 while settling).
+    pub steps_run: u64,
+    /// Fraction of the current phase done, 0 to 1 (while rotating, of the
+    /// planned steps, those of a finer wet phase counted as such).
     pub fraction: f64,
 }
 
@@ -50,6 +55,9 @@ pub trait Observer {
         Ok(())
     }
     fn wetted(&mut self, _w: &WettingReport) {}
+    /// The run changed its time step to `dt` [s] (the wet phase of
+    /// `time.wet_dt`): step counters from now on count steps of `dt`.
+    fn time_step_changed(&mut self, _dt: f64) {}
     /// A trajectory frame is due at this state.
     fn frame(&mut self, _state: &State, _time: f64) -> Result<(), RunError> {
         Ok(())
