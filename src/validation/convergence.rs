@@ -210,6 +210,15 @@ pub struct Convergence {
     pub converged_from: usize,
 }
 
+impl Convergence {
+    /// `converged_from` when at least one dt coarser than the finest agrees
+    /// with it (a plateau of two dts or more); `None` when only the finest
+    /// agrees with itself, which shows convergence at no dt of the study.
+    pub fn plateau_from(&self) -> Option<usize> {
+        (self.converged_from + 1 < self.within.len()).then_some(self.converged_from)
+    }
+}
+
 impl Study {
     /// The convergence of `quantity` with a tolerance of `k` standard errors.
     pub fn convergence(&self, quantity: &str, k: f64) -> Result<Convergence, String> {
@@ -378,6 +387,7 @@ mod tests {
         let c = study.convergence("surface_angle_deg", 2.0).unwrap();
         assert_eq!(c.within, vec![false, true, true]);
         assert_eq!(c.converged_from, 1);
+        assert_eq!(c.plateau_from(), Some(1));
         assert_eq!(c.by_dt[2], (30.5, 0.5));
         // A looser tolerance takes in the coarsest too.
         assert_eq!(
@@ -388,6 +398,10 @@ mod tests {
             0
         );
         assert!(study.convergence("no_such_column", 2.0).is_err());
+        // A tolerance so tight that only the finest agrees with itself: no
+        // plateau, so no dt is shown converged (not even the finest).
+        let tight = study.convergence("surface_angle_deg", 0.1).unwrap();
+        assert_eq!((tight.converged_from, tight.plateau_from()), (2, None));
         assert!(study
             .cost_text()
             .contains("5e-8 s: 200 steps (2.00e3 particle-steps)"));

@@ -360,9 +360,20 @@ fn check(
                 study.cost_text()
             ));
             // Converged dt >= claimed dt, with a relative slack for the
-            // spelling of the dts in file names.
+            // spelling of the dts in file names. Without a plateau (only the
+            // finest agrees with itself) no dt is shown converged: 0, which
+            // fails every claim, the finest's too.
+            let shown = match conv.plateau_from() {
+                Some(k) => dts[k],
+                None => {
+                    detail.push_str(
+                        "; no dt coarser than the finest agrees with it, so convergence is shown at no dt of the study (reported as 0)",
+                    );
+                    0.0
+                }
+            };
             (
-                dts[conv.converged_from],
+                shown,
                 claim,
                 (-1e-6 * claim, f64::INFINITY),
                 format!(
