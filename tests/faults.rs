@@ -633,13 +633,34 @@ fn a_wet_phase_at_another_dt_is_the_resumed_branch_bit_for_bit() {
     };
     let branch_out = run(branch, &mut Recorder::default());
     assert_eq!(phased_out.final_hash, branch_out.final_hash);
-    let own_resume = run(Plan::resume(ours), &mut Recorder::default());
+    let own_resume = run(Plan::resume(ours.clone()), &mut Recorder::default());
     assert_eq!(phased_out.final_hash, own_resume.final_hash);
 
     let plain_out = run(Plan::pour(plain), &mut Recorder::default());
     assert_ne!(
         phased_out.final_hash, plain_out.final_hash,
         "the wet phase changed nothing"
+    );
+    // A resume's --dt and --guard hold for the rest of the run and replace the
+    // wet keys: the checkpoint's own dt and guard give the plain run, and the
+    // log says which keys they replaced.
+    let mut replaced_rec = Recorder::default();
+    let replaced = Plan {
+        new_dt: Some(dt),
+        new_guard: Some(GuardMode::Uniform),
+        ..Plan::resume(ours)
+    };
+    assert_eq!(
+        run(replaced, &mut replaced_rec).final_hash,
+        plain_out.final_hash
+    );
+    assert!(
+        replaced_rec
+            .messages
+            .iter()
+            .any(|m| m.contains("replace the checkpoint's time.wet_dt and time.wet_guard")),
+        "{:?}",
+        replaced_rec.messages
     );
     assert!(
         phased_rec

@@ -176,8 +176,7 @@ impl Run {
     /// Resolves the plan: the configuration (the checkpoint's, for a
     /// resume), the initial state, and where the run ends. Writes nothing.
     pub fn prepare(plan: Plan) -> Result<Run, RunFailure> {
-        let mut dt_change = None;
-        let mut guard_change = None;
+        let mut change = TimeChange::default();
         let mut replaced_wet_keys = Vec::new();
         let (config, sim, tables, resumed_from, inherited) = match plan.start {
             Start::Pour(config) => {
@@ -204,20 +203,12 @@ impl Run {
                 if plan.new_dt.is_some() && config.time.wet_dt.take().is_some() && wet_pending {
                     replaced_wet_keys.push("time.wet_dt");
                 }
-                if let Some(new_dt) = plan.new_dt.filter(|&d| d != old_dt) {
-                    config.time.dt = Some(new_dt);
-                    rescale_steps(&mut state, old_dt / new_dt);
-                    dt_change = Some((old_dt, new_dt));
-                }
                 if plan.new_guard.is_some() && config.time.wet_guard.take().is_some() && wet_pending
                 {
                     replaced_wet_keys.push("time.wet_guard");
                 }
-                let old_guard = config.time.guard;
-                if let Some(new_guard) = plan.new_guard.filter(|&g| g != old_guard) {
-                    config.time.guard = new_guard;
-                    guard_change = Some((old_guard, new_guard));
-                }
+                change = change_time_step(&mut config, old_dt, plan.new_dt, plan.new_guard);
+                change.rescale(&mut state);
                 let params = resolve(&config)?;
                 let seed = config.seed;
                 let from = ResumedFrom {
@@ -232,7 +223,7 @@ impl Run {
                 };
                 let mut sim = Simulation::from_state(params, state, seed);
                 sim.guard = ckpt.guard;
-                if dt_change.is_some() || guard_change.is_some() {
+                if change.dt.is_some() || change.guard.is_some() {
                     // The carried forces used the old dt's (or guard's) coefficients.
                     sim.engine.initial_forces(&mut sim.state);
                 }
@@ -242,7 +233,9 @@ impl Run {
         let params = sim.params().clone();
         if let Some(phase) = params.wet_phase {
             // Refused now rather than at the wetting.
-            resolve(&wet_phase_config(&config, phase))?;
+            let mut wet = config.clone();
+            change_time_step(&mut wet, params.dt, Some(phase.dt), Some(phase.guard));
+            resolve(&wet)?;
         }
         let start_rotation = resumed_from.as_ref().map_or(0.0, |r| r.rotation);
         let until_rotation = match plan.stop {
@@ -266,8 +259,8 @@ impl Run {
             until_rotation,
             checkpoint_every: plan.checkpoint_every.or(inherited),
             resumed_from,
-            dt_change,
-            guard_change,
+            dt_change: change.dt,
+            guard_change: change.guard,
             replaced_wet_keys,
             deadline: plan.deadline,
             interrupt: plan.interrupt,
@@ -452,9 +445,9 @@ impl Run {
         observers: &mut [&mut dyn Observer],
     ) -> Result<(), RunFailure> {
         let (old_dt, old_guard) = (self.params.dt, self.params.guard);
-        self.config = wet_phase_config(&self.config, phase);
+        change_time_step(&mut self.config, old_dt, Some(phase.dt), Some(phase.guard))
+            .rescale(&mut self.sim.state);
         let params = resolve(&self.config)?;
-        rescale_steps(&mut self.sim.state, old_dt / phase.dt);
         self.sim.engine = Engine::new(params.clone(), self.sim.state.particles.len());
         self.sim.engine.initial_forces(&mut self.sim.state);
         self.params = params;
@@ -615,13 +608,47 @@ impl Run {
     }
 }
 
-/// The configuration of the wet phase: `time.dt` and `time.guard` are the
-/// wet ones (its checkpoints then resume without a second change).
-fn wet_phase_config(config: &Config, phase: WetPhase) -> Config {
-    let mut c = config.clone();
-    c.time.dt = Some(phase.dt);
-    c.time.guard = phase.guard;
-    c
+/// What a change of time step and guard changed, (old, new) of each.
+#[derive(Debug, Clone, Copy, Default)]
+struct TimeChange {
+    dt: Option<(f64, f64)>,
+    guard: Option<(GuardMode, GuardMode)>,
+}
+
+impl TimeChange {
+    /// Rescales the step counters of `state` to the new dt, so that time is
+    /// continuous (nothing when dt is unchanged).
+    fn rescale(&self, state: &mut crate::model::State) {
+        if let Some((old, new)) = self.dt {
+            rescale_steps(state, old / new);
+        }
+    }
+}
+
+/// The one change of time step and guard a rotating run can make, shared by
+/// a resume's `--dt`/`--guard` and the wet phase (`time.wet_dt`,
+/// `time.wet_guard`) so that the two are the same operations: `time.dt` and
+/// `time.guard` of `config` set where they differ from the current `dt`
+/// (resolved) and guard (a wet phase's checkpoints then resume without a
+/// second change). The caller rescales the state ([`TimeChange::rescale`]),
+/// builds a fresh engine and recomputes the forces.
+fn change_time_step(
+    config: &mut Config,
+    dt: f64,
+    new_dt: Option<f64>,
+    new_guard: Option<GuardMode>,
+) -> TimeChange {
+    let mut change = TimeChange::default();
+    if let Some(new_dt) = new_dt.filter(|&d| d != dt) {
+        config.time.dt = Some(new_dt);
+        change.dt = Some((dt, new_dt));
+    }
+    let guard = config.time.guard;
+    if let Some(new_guard) = new_guard.filter(|&g| g != guard) {
+        config.time.guard = new_guard;
+        change.guard = Some((guard, new_guard));
+    }
+    change
 }
 
 /// What a run's progress is measured against: the steps it plans while
