@@ -94,18 +94,25 @@ fn every_case_parses_and_its_references_exist() {
 fn the_convergence_case_claims_the_paper_presets_dt() {
     let case = Case::read(&root().join("validation/cases/convergence/paper_dt.toml")).unwrap();
     let spec = case.dt_convergence.as_ref().unwrap();
-    let dt = drum::config::preset("paper")
-        .unwrap()
-        .time
-        .dt
+    let time = drum::config::preset("paper").unwrap().time;
+    // The claim is about the wet flow: the preset's wet dt where it has one.
+    let dt = time
+        .wet_dt
+        .or(time.dt)
         .expect("the paper preset states its dt");
     assert!(
         spec.dts.iter().any(|d| d.parse::<f64>().unwrap() == dt),
-        "the study has no branch at the preset's dt {dt:e}"
+        "the study has no branch at the preset's wet dt {dt:e}"
     );
     for check in &case.checks {
         assert_eq!(check.reference_value, Some(dt), "{}", check.quantity);
     }
+    // ... and with the guard the branches ran with.
+    assert_eq!(
+        time.wet_guard.unwrap_or(time.guard),
+        spec.guard,
+        "the study's branches ran another guard than the preset's wet flow"
+    );
 }
 
 #[test]
@@ -364,4 +371,41 @@ fn pair_writes_the_series_and_refuses_bad_input() {
     );
     let err = refused("bad2.toml", "end_gap = 4.5e-6", "end_gap = -3e-9");
     assert!(err.contains("pair.end_gap"), "{err}");
+    // A pair has no wet phase: the preset's wet_dt is dropped, so a pair may
+    // run at a dt below it, and a spec that sets one is refused, in either
+    // TOML spelling. (The unquoted `time.dt` is the table `time = { dt }`,
+    // which must change dt only, not replace the preset's [time].)
+    let fine = write(
+        &dir,
+        "fine.toml",
+        &PULL_OFF.replace(
+            "end_gap = 4.5e-6",
+            "end_gap = 2e-9\n[pair.set]\ntime.dt = 1e-10",
+        ),
+    );
+    let out = drum(&[
+        "pair",
+        fine.to_str().unwrap(),
+        "--out",
+        dir.join("fine.csv").to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for (name, set) in [
+        ("bad3.toml", "[pair.set]\n\"time.wet_dt\" = 1e-8"),
+        ("bad4.toml", "[pair.set]\ntime.wet_guard = \"uniform\""),
+    ] {
+        let err = refused(
+            name,
+            "end_gap = 4.5e-6",
+            &format!("end_gap = 4.5e-6\n{set}"),
+        );
+        assert!(
+            err.contains("pair.set: time.wet_") && err.contains("no wet phase"),
+            "{err}"
+        );
+    }
 }

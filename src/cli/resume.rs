@@ -27,7 +27,9 @@ pub struct ResumeArgs {
     #[arg(long)]
     pub until_rotation: Option<f64>,
     /// Continue at this time step [s] (convergence studies): step counters
-    /// are rescaled so that time is continuous; nothing else changes.
+    /// are rescaled so that time is continuous; nothing else changes. Before
+    /// the wetting it also replaces the config's `time.wet_dt` (a pending
+    /// `time.wet_guard` still acts at the wetting unless `--guard` is given).
     #[arg(long)]
     pub dt: Option<f64>,
     /// Continue with this stability guard, `uniform` or `dashpots_first`

@@ -55,6 +55,37 @@ pub fn load_file(path: &std::path::Path) -> Result<Config, ConfigError> {
     parse(&text, &path.display().to_string())
 }
 
+/// Sets one override, `"section.key" = value`, in `table`. A table value
+/// (`[pair.set]` written with an unquoted dotted key, `time.dt = 1e-10`, is
+/// the table `time = { dt = 1e-10 }`) sets each of its keys in turn, so that
+/// it changes those keys only and never replaces a whole section.
+fn set_override(
+    table: &mut toml::Table,
+    dotted: &str,
+    value: &toml::Value,
+) -> Result<(), ConfigError> {
+    if let toml::Value::Table(inner) = value {
+        for (k, v) in inner {
+            set_override(table, &format!("{dotted}.{k}"), v)?;
+        }
+        return Ok(());
+    }
+    let mut keys: Vec<&str> = dotted.split('.').collect();
+    let last = keys.pop().filter(|k| !k.is_empty()).ok_or_else(|| {
+        ConfigError::new(dotted, "an override key must be `section.key` or `key`")
+    })?;
+    let mut at = table;
+    for k in keys {
+        at = at
+            .entry(k.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            .as_table_mut()
+            .ok_or_else(|| ConfigError::new(dotted, format!("`{k}` is not a table")))?;
+    }
+    at.insert(last.to_string(), value.clone());
+    Ok(())
+}
+
 /// A preset name or a config file path, with `"section.key" = value`
 /// overrides applied before the schema is checked (validation and pair cases
 /// start from a preset and change a few values).
@@ -74,19 +105,7 @@ pub fn load_with_overrides(base: &str, overrides: &toml::Table) -> Result<Config
     let mut table: toml::Table = toml::from_str(&text)
         .map_err(|e| ConfigError::new("", format!("{base}: {}", e.to_string().trim_end())))?;
     for (dotted, value) in overrides {
-        let mut keys: Vec<&str> = dotted.split('.').collect();
-        let last = keys.pop().filter(|k| !k.is_empty()).ok_or_else(|| {
-            ConfigError::new(dotted, "an override key must be `section.key` or `key`")
-        })?;
-        let mut at = &mut table;
-        for k in keys {
-            at = at
-                .entry(k.to_string())
-                .or_insert_with(|| toml::Value::Table(toml::Table::new()))
-                .as_table_mut()
-                .ok_or_else(|| ConfigError::new(dotted, format!("`{k}` is not a table")))?;
-        }
-        at.insert(last.to_string(), value.clone());
+        set_override(&mut table, dotted, value)?;
     }
     toml::Value::Table(table)
         .try_into()

@@ -110,7 +110,29 @@ pub const MAX_STEPS: u64 = 50_000_000;
 
 impl PairRun {
     pub fn new(spec: PairSpec) -> Result<Self, ConfigError> {
-        let config = config::load_with_overrides(&spec.preset, &spec.set)?;
+        // A pair has no wetting rotation and so no wet phase: it runs at
+        // `time.dt` and `time.guard` throughout. The preset's `time.wet_dt`
+        // and `time.wet_guard` (which a drum applies from its wetting
+        // rotation on) are dropped; a spec whose overrides change them, in
+        // whatever TOML spelling, is refused.
+        let mut config = config::load_with_overrides(&spec.preset, &spec.set)?;
+        let base = config::load_with_overrides(&spec.preset, &toml::Table::new())?;
+        for (key, changed) in [
+            ("time.wet_dt", config.time.wet_dt != base.time.wet_dt),
+            (
+                "time.wet_guard",
+                config.time.wet_guard != base.time.wet_guard,
+            ),
+        ] {
+            if changed {
+                return Err(ConfigError::new(
+                    &format!("pair.set: {key}"),
+                    "a pair has no wetting rotation, so no wet phase; set time.dt or time.guard instead",
+                ));
+            }
+        }
+        config.time.wet_dt = None;
+        config.time.wet_guard = None;
         let params = resolve(&config)?;
         let nc = params.n_classes();
         for (k, &c) in spec.classes.iter().enumerate() {

@@ -37,6 +37,10 @@ pub struct DtConvergenceSpec {
     pub wet_to_rotation: f64,
     /// Particles in the drum, for the cost in particle-steps.
     pub particles: u64,
+    /// The stability guard the branches ran their wet rotations with
+    /// (`drum resume --guard`): a claim about a preset's dt holds for this
+    /// guard only.
+    pub guard: crate::config::schema::GuardMode,
 }
 
 /// How an observable is reduced over one branch's wet rows.
@@ -321,6 +325,7 @@ mod tests {
             wet_from_rotation: 4.0,
             wet_to_rotation: 6.0,
             particles: 10,
+            guard: crate::config::schema::GuardMode::DashpotsFirst,
         }
     }
 

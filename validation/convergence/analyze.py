@@ -36,11 +36,14 @@ REPO = HERE.parent.parent
 
 # Smallest-pair collision time of the `paper` preset, `collision_time_min` of
 # `drum config --preset paper` (also in every branch's resolved.toml). run.sh
-# derives its finest dt as t_c/20 from the same number.
+# derives its t_c/20 and t_c/40 from the same number.
 TC_PAPER = 3.0072408225959293e-7
 # The plan of run.sh: seeds, dts as run.sh writes them into the file names,
 # the wetting rotation and the last wet rotation.
 PLANNED_SEEDS = [1, 2, 3]
+# The t_c/40 set (`DTS=tc40 run.sh`, whether the coordination number has a
+# plateau at t_c/20) is analysed with `--dts 1e-7 5e-8 2.5e-8 1.503620e-08
+# 7.518102e-09` once all its seeds are in.
 PLANNED_DTS = ["1e-7", "5e-8", "2.5e-8", f"{TC_PAPER / 20:.6e}"]
 WET_START = 4
 WET_END = 6
@@ -69,10 +72,11 @@ K_SE = 2.0  # the tolerance: K_SE standard errors of the difference
 
 
 def dt_label(dt: float) -> str:
-    """A short label for a dt in seconds, with the t_c/20 one named."""
+    """A short label for a dt in seconds, with t_c/20 and t_c/40 named."""
     short = lambda x, p: re.sub(r"e([+-])0*(\d)", r"e\1\2", f"{x:.{p}g}").replace("e+", "e")
-    if math.isclose(dt, TC_PAPER / 20, rel_tol=1e-4):
-        return f"{short(dt, 5)} (t_c/20)"
+    for k in (20, 40):
+        if math.isclose(dt, TC_PAPER / k, rel_tol=1e-4):
+            return f"{short(dt, 5)} (t_c/{k})"
     return short(dt, 3)
 
 

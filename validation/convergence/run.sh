@@ -23,8 +23,9 @@
 #        validation/convergence/run.sh --save-state [WORK_DIR] [SEEDS...]
 #   WORK_DIR default /work/bg/conv; SEEDS default "1 2 3"
 #   DRUM=path/to/drum (default target/release/drum), THREADS (default 1), NICE (default 19)
+#   DTS="1e-7 5e-8 2.5e-8 tc20" (default; tc<N> = t_c/N)
 #   GUARD=uniform|dashpots_first: the branches continue with this stability
-#   guard (`drum resume --guard`; default: the preset's, `uniform`); their
+#   guard (`drum resume --guard`; default `uniform`, always passed explicitly); their
 #   summaries go to results/guard-$GUARD/ (the uniform study's stay in results/)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -38,7 +39,10 @@ THREADS=${THREADS:-1}
 NICE=${NICE:-19}
 GUARD=${GUARD:-}
 RESULTS=validation/convergence/results${GUARD:+/guard-$GUARD}
-GUARD_ARGS=${GUARD:+--guard $GUARD}
+# Always an explicit guard: a base re-created from today's `paper` preset
+# carries time.wet_guard = dashpots_first, which a resume's --dt alone would
+# leave in force at the wetting.
+GUARD_ARGS="--guard ${GUARD:-uniform}"
 STATE=validation/convergence/state${GUARD:+/guard-$GUARD}
 # With the kernel's autogroup scheduling, `nice` ranks processes only within
 # their session: a lane started with setsid would take an equal share from a
@@ -47,8 +51,19 @@ if [ -w /proc/self/autogroup ]; then echo "$NICE" > /proc/self/autogroup 2>/dev/
 mkdir -p "$WORK" "$RESULTS"
 # t_c of the smallest pair of the paper preset, from drum itself.
 TC=$("$DRUM" config --preset paper | awk -F' = ' '/^collision_time_min/ && !seen {print $2; seen = 1}')
-DT_TC20=$(python3 -c "print(f'{$TC/20:.6e}')")
-DTS="1e-7 5e-8 2.5e-8 $DT_TC20"
+# DTS: the branches' dts in s; a token tc<N> stands for t_c/N (tc20, tc40),
+# spelled as in the results' file names (%.6e). Default: the study's four;
+# `DTS=tc40` runs the finer set that tests the coordination's plateau.
+tc_over() { python3 -c "print(f'{$TC/$1:.6e}')"; }
+DTS_SPEC=${DTS:-1e-7 5e-8 2.5e-8 tc20}
+DTS=""
+for d in $DTS_SPEC; do
+  case $d in
+    tc[1-9]*) DTS="$DTS $(tc_over "${d#tc}")" ;;
+    [0-9]*) DTS="$DTS $d" ;;
+    *) echo "run.sh: DTS entry '$d' is neither a dt in s nor tc<N> (t_c/N)" >&2; exit 2 ;;
+  esac
+done
 WET_END=6
 PERIOD=$("$DRUM" config --preset paper | awk -F' = ' '/^period/ && !seen {print $2; seen = 1}')
 # A checkpoint every tenth of a rotation of the branch's own dt: a rotation at
