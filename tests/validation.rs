@@ -115,6 +115,19 @@ fn the_convergence_case_claims_the_paper_presets_dt() {
     );
 }
 
+/// `paper-protocol` is `paper` followed for 50 wet rotations: every key but
+/// the name and the number of rotations is the same, so that a change to
+/// the one (its wet dt, say) cannot leave the other behind.
+#[test]
+fn the_protocol_preset_is_the_paper_preset_run_longer() {
+    let paper = drum::config::preset("paper").unwrap();
+    let mut protocol = drum::config::preset("paper-protocol").unwrap();
+    assert_eq!(protocol.run.rotations, 54.0, "4 dry + 50 wet rotations");
+    protocol.name = paper.name.clone();
+    protocol.run.rotations = paper.run.rotations;
+    assert_eq!(protocol, paper);
+}
+
 #[test]
 fn quick_validation_passes() {
     let out = drum(&["validate", "--quick", "--root", root().to_str().unwrap()]);
