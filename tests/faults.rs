@@ -654,22 +654,10 @@ fn a_wet_phase_at_another_dt_is_the_resumed_branch_bit_for_bit() {
         run(replaced, &mut replaced_rec).final_hash,
         plain_out.final_hash
     );
-    assert!(
-        replaced_rec
-            .messages
-            .iter()
-            .any(|m| m.contains("replace the checkpoint's time.wet_dt and time.wet_guard")),
-        "{:?}",
-        replaced_rec.messages
-    );
-    assert!(
-        phased_rec
-            .messages
-            .iter()
-            .any(|m| m.starts_with("wet phase")),
-        "{:?}",
-        phased_rec.messages
-    );
+    assert_logged(&replaced_rec, |m| {
+        m.contains("replace the checkpoint's time.wet_dt and time.wet_guard")
+    });
+    assert_logged(&phased_rec, |m| m.starts_with("wet phase"));
     // Time is continuous: the run ends at rotation 1.5, and its last half
     // rotation took as many steps of dt/2 as a whole rotation of dt (the
     // step counter was doubled at the change).
@@ -794,9 +782,12 @@ fn a_wet_phase_between_rotations_keeps_the_rows_and_the_drum_angle() {
         rec.wetted.is_none(),
         "a run that ends at the wetting rotation stays dry"
     );
-    assert!(
-        rec.messages.iter().any(|m| m.contains("it stays dry")),
-        "{:?}",
-        rec.messages
-    );
+    assert_logged(&rec, |m| m.contains("it stays dry"));
+}
+
+/// Asserts that some message `rec` received satisfies `what`; shows them all
+/// when none does.
+#[track_caller]
+fn assert_logged(rec: &Recorder, what: impl Fn(&str) -> bool) {
+    assert!(rec.messages.iter().any(|m| what(m)), "{:?}", rec.messages);
 }

@@ -55,21 +55,36 @@ pub fn load_file(path: &std::path::Path) -> Result<Config, ConfigError> {
     parse(&text, &path.display().to_string())
 }
 
-/// Sets one override, `"section.key" = value`, in `table`. A table value
-/// (`[pair.set]` written with an unquoted dotted key, `time.dt = 1e-10`, is
-/// the table `time = { dt = 1e-10 }`) sets each of its keys in turn, so that
-/// it changes those keys only and never replaces a whole section.
+/// The keys an override table sets, each as `section.key` with its value. A
+/// table value (`[pair.set]` written with an unquoted dotted key,
+/// `time.dt = 1e-10`, is the table `time = { dt = 1e-10 }`) stands for each
+/// of its keys, so that it changes those keys only and never replaces a
+/// whole section.
+pub fn override_keys(overrides: &toml::Table) -> Vec<(String, &toml::Value)> {
+    fn walk<'a>(prefix: &str, table: &'a toml::Table, out: &mut Vec<(String, &'a toml::Value)>) {
+        for (k, v) in table {
+            let dotted = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
+            match v {
+                toml::Value::Table(inner) => walk(&dotted, inner, out),
+                _ => out.push((dotted, v)),
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk("", overrides, &mut out);
+    out
+}
+
+/// Sets one override, `"section.key" = value` (a leaf of [`override_keys`]).
 fn set_override(
     table: &mut toml::Table,
     dotted: &str,
     value: &toml::Value,
 ) -> Result<(), ConfigError> {
-    if let toml::Value::Table(inner) = value {
-        for (k, v) in inner {
-            set_override(table, &format!("{dotted}.{k}"), v)?;
-        }
-        return Ok(());
-    }
     let mut keys: Vec<&str> = dotted.split('.').collect();
     let last = keys.pop().filter(|k| !k.is_empty()).ok_or_else(|| {
         ConfigError::new(dotted, "an override key must be `section.key` or `key`")
@@ -104,8 +119,8 @@ pub fn load_with_overrides(base: &str, overrides: &toml::Table) -> Result<Config
     };
     let mut table: toml::Table = toml::from_str(&text)
         .map_err(|e| ConfigError::new("", format!("{base}: {}", e.to_string().trim_end())))?;
-    for (dotted, value) in overrides {
-        set_override(&mut table, dotted, value)?;
+    for (dotted, value) in override_keys(overrides) {
+        set_override(&mut table, &dotted, value)?;
     }
     toml::Value::Table(table)
         .try_into()

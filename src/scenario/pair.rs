@@ -113,24 +113,18 @@ impl PairRun {
         // A pair has no wetting rotation and so no wet phase: it runs at
         // `time.dt` and `time.guard` throughout. The preset's `time.wet_dt`
         // and `time.wet_guard` (which a drum applies from its wetting
-        // rotation on) are dropped; a spec whose overrides change them, in
-        // whatever TOML spelling, is refused.
-        let mut config = config::load_with_overrides(&spec.preset, &spec.set)?;
-        let base = config::load_with_overrides(&spec.preset, &toml::Table::new())?;
-        for (key, changed) in [
-            ("time.wet_dt", config.time.wet_dt != base.time.wet_dt),
-            (
-                "time.wet_guard",
-                config.time.wet_guard != base.time.wet_guard,
-            ),
-        ] {
-            if changed {
-                return Err(ConfigError::new(
-                    &format!("pair.set: {key}"),
-                    "a pair has no wetting rotation, so no wet phase; set time.dt or time.guard instead",
-                ));
-            }
+        // rotation on) are dropped; a spec that sets them, in whatever TOML
+        // spelling, is refused.
+        if let Some((key, _)) = config::override_keys(&spec.set)
+            .into_iter()
+            .find(|(k, _)| k == "time.wet_dt" || k == "time.wet_guard")
+        {
+            return Err(ConfigError::new(
+                &format!("pair.set: {key}"),
+                "a pair has no wetting rotation, so no wet phase; set time.dt or time.guard instead",
+            ));
         }
+        let mut config = config::load_with_overrides(&spec.preset, &spec.set)?;
         config.time.wet_dt = None;
         config.time.wet_guard = None;
         let params = resolve(&config)?;
