@@ -255,6 +255,25 @@ pub struct Workspace {
     /// The facets each particle can touch until the next refresh (a cache:
     /// see [`FacetCandidates`]).
     facets: FacetCandidates,
+    /// Per particle, the half kick's factors dt/(2 m) [s/kg] and dt/(2 I)
+    /// [s/(kg m^2)]: the very quotients the kicks of passes 1 and 6 took
+    /// each step (a cache, so it changes no bit), kept because four
+    /// divisions per particle cost as much as the rest of the two kicks.
+    /// Made again whenever storage is re-sorted (every neighbour build) or
+    /// the particle count changes; empty after `invalidate_neighbours`. The
+    /// engine's dt is fixed (a change of dt builds a new engine).
+    kick_factors: Vec<[f64; 2]>,
+}
+
+/// dt/(2 m) and dt/(2 I) of every particle (`Workspace::kick_factors`).
+fn kick_factors(p: &Particles, dt: f64) -> Vec<[f64; 2]> {
+    let half = 0.5 * dt;
+    p.mass
+        .par_iter()
+        .with_min_len(MIN_TASK)
+        .zip(&p.inertia)
+        .map(|(&m, &inertia)| [half / m, half / inertia])
+        .collect()
 }
 
 /// Facet candidates listed per particle, so that pass 1 tests a few
@@ -327,6 +346,10 @@ struct GuardTables {
     /// Per particle, the largest share its candidate pairs can add [kg],
     /// every one of them touching (set at builds).
     pair_bound: Vec<f64>,
+    /// Per particle, [`at_risk`] with no facet contact (set at builds): the
+    /// answer for the many particles that touch no facet, without the
+    /// division.
+    at_risk_without_walls: Vec<bool>,
     /// Particles whose stability sum could exceed the limit this step: the
     /// pair bound plus their facet contacts of this step (set in pass 1, and
     /// after a build); only these need their exact sum.
@@ -509,6 +532,7 @@ impl Engine {
             pair_share_max,
             pair_share_max_wet,
             pair_bound: Vec::new(),
+            at_risk_without_walls: Vec::new(),
             at_risk: Vec::new(),
             any_at_risk: false,
             factors_set: false,
@@ -589,6 +613,7 @@ impl Engine {
     pub fn invalidate_neighbours(&mut self) {
         self.neighbours.reference.clear();
         self.work.facets.angle = None;
+        self.work.kick_factors.clear();
     }
 
     /// Lists every particle's facet candidates at the current positions, in
@@ -668,7 +693,6 @@ impl Engine {
             self.refresh_facet_candidates(state);
         }
         let dt = self.params.dt;
-        let half = 0.5 * dt;
         let to_drum = self.wall_frame(state).0.inverse();
         let mesh = &self.mesh;
         let reference = &self.neighbours.reference;
@@ -676,17 +700,20 @@ impl Engine {
         let limit = self.neighbours.rebuild_displacement_squared();
         let n = state.particles.len();
         let work = &mut self.work;
+        if work.kick_factors.len() != n {
+            work.kick_factors = kick_factors(&state.particles, dt);
+        }
         work.wall_hits.resize(n, [EMPTY_HIT; MAX_WALL_CONTACTS]);
         work.wall_hit_count.resize(n, 0);
-        let facets = &work.facets;
+        let (facets, kick) = (&work.facets, &work.kick_factors[..]);
         let guard = &mut self.guard;
         guard.at_risk.resize(n, false);
         let (pair_bound, wall_share) = (&guard.pair_bound, &guard.wall_share);
+        let risk_without_walls = &guard.at_risk_without_walls;
         let have_bounds = pair_bound.len() == n;
         let p = &mut state.particles;
         let (force, torque) = (&p.force[..], &p.torque[..]);
-        let (mass, inertia, radius, class) =
-            (&p.mass[..], &p.inertia[..], &p.radius[..], &p.class[..]);
+        let (mass, radius, class) = (&p.mass[..], &p.radius[..], &p.class[..]);
         let chunk = chunk_len(n);
         let (far, risky) = p
             .position
@@ -706,7 +733,7 @@ impl Engine {
                     let (first, len) = (c * chunk, xs.len());
                     let range = first..first + len;
                     let (f, t) = (&force[range.clone()], &torque[range.clone()]);
-                    let (m, inertia) = (&mass[range.clone()], &inertia[range.clone()]);
+                    let (m, kick) = (&mass[range.clone()], &kick[range.clone()]);
                     let (r, class) = (&radius[range.clone()], &class[range.clone()]);
                     let listed = &facets.count[range.clone()];
                     let (vs, ws) = (&mut vs[..len], &mut ws[..len]);
@@ -717,11 +744,16 @@ impl Engine {
                     } else {
                         &[]
                     };
-                    let pair_bound = if have_bounds { &pair_bound[range] } else { &[] };
+                    let (pair_bound, risk_without_walls) = if have_bounds {
+                        (&pair_bound[range.clone()], &risk_without_walls[range])
+                    } else {
+                        (&[][..], &[][..])
+                    };
                     for k in 0..len {
                         let (x, v, w) = (&mut xs[k], &mut vs[k], &mut ws[k]);
-                        *v += f[k] * (half / m[k]);
-                        *w += t[k] * (half / inertia[k]);
+                        let [over_m, over_inertia] = kick[k];
+                        *v += f[k] * over_m;
+                        *w += t[k] * over_inertia;
                         *x += *v * dt;
                         // (Most particles list no facet: no call for them.)
                         counts[k] = if listed[k] == 0 {
@@ -731,8 +763,12 @@ impl Engine {
                         };
                         far |= have_reference && (*x - reference[k]).norm_squared() > limit;
                         if have_bounds {
-                            let share = wall_share[class[k] as usize];
-                            risks[k] = at_risk(pair_bound[k], counts[k], share, m[k]);
+                            risks[k] = if counts[k] == 0 {
+                                risk_without_walls[k]
+                            } else {
+                                let share = wall_share[class[k] as usize];
+                                at_risk(pair_bound[k], counts[k], share, m[k])
+                            };
                             risky |= risks[k];
                         }
                     }
@@ -775,6 +811,7 @@ impl Engine {
             .spatial_order(&state.particles.position, &state.particles.id);
         state.particles.permute(&perm);
         state.walls = permuted(&state.walls, &perm);
+        self.work.kick_factors = kick_factors(&state.particles, self.params.dt);
         // The facet candidates are listed from the new positions and pass
         // 1's facet contacts found again among them in the new order
         // (cheaper than moving them: most particles have none).
@@ -826,6 +863,18 @@ impl Engine {
                     bound += table[ci * nc + p.class[other] as usize];
                 }
                 bound
+            })
+            .collect();
+        guard.at_risk_without_walls = (0..p.len())
+            .into_par_iter()
+            .with_min_len(256)
+            .map(|i| {
+                at_risk(
+                    guard.pair_bound[i],
+                    0,
+                    guard.wall_share[p.class[i] as usize],
+                    p.mass[i],
+                )
             })
             .collect();
         self.mark_at_risk(state);
@@ -1099,9 +1148,8 @@ impl Engine {
             treatment: self.damping_treatment,
         };
         let gravity = self.gravity;
-        let half = 0.5 * dt;
-        let (radius, class, mass, inertia) =
-            (&p.radius[..], &p.class[..], &p.mass[..], &p.inertia[..]);
+        let kick_factors = &work.kick_factors[..];
+        let (radius, class, mass) = (&p.radius[..], &p.class[..], &p.mass[..]);
         let chunk = chunk_len(n);
         p.force
             .par_chunks_mut(chunk)
@@ -1118,7 +1166,8 @@ impl Engine {
                     let (first, len) = (c * chunk, fs.len());
                     let range = first..first + len;
                     let (r, m) = (&radius[range.clone()], &mass[range.clone()]);
-                    let (inertia, class) = (&inertia[range.clone()], &class[range.clone()]);
+                    let (kick_factors, class) =
+                        (&kick_factors[range.clone()], &class[range.clone()]);
                     let (hits, hit_counts) =
                         (&wall_hits[range.clone()], &wall_hit_count[range.clone()]);
                     let factors = &factors[range];
@@ -1159,8 +1208,9 @@ impl Engine {
                         fs[k] = force;
                         ts[k] = torque;
                         if kick {
-                            vs[k] += force * (half / m[k]);
-                            ws[k] += torque * (half / inertia[k]);
+                            let [over_m, over_inertia] = kick_factors[k];
+                            vs[k] += force * over_m;
+                            ws[k] += torque * over_inertia;
                         }
                     }
                 },
