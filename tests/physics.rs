@@ -384,3 +384,33 @@ fn the_laws_of_a_class_pair_do_not_depend_on_its_order() {
         }
     }
 }
+
+/// The engine caches each particle's kick factors dt/(2 m), dt/(2 I) (a
+/// cache that must change no bit): after a test or `drum pair` changes the
+/// masses by hand and calls `invalidate_neighbours`, the steps must use the
+/// new masses, exactly as an engine built afresh for the changed state does.
+#[test]
+fn changed_masses_are_kicked_with_after_invalidate_neighbours() {
+    let params = params_with(Some(0.5), 0.3);
+    // In contact from the start, so that the first step's kick has a force.
+    let overlap = -0.01 * params.classes[0].radius;
+    let (mut cached, mut state) = facing_pair(params.clone(), [0, 0], overlap, 0.05);
+    state.particles.mass[0] *= 3.0;
+    state.particles.inertia[1] *= 5.0;
+    cached.invalidate_neighbours();
+    let mut fresh_state = state.clone();
+    let mut fresh = Engine::new(params, fresh_state.particles.len());
+    fresh.gravity = cached.gravity; // (facing_pair turns gravity off)
+    fresh.initial_forces(&mut fresh_state);
+    for _ in 0..2000 {
+        cached.step(&mut state);
+        fresh.step(&mut fresh_state);
+    }
+    assert_eq!(
+        drum::model::hash::state_blake3(&state),
+        drum::model::hash::state_blake3(&fresh_state)
+    );
+    // And the masses mattered: the unequal pair has moved apart unevenly.
+    let (v0, v1) = (state.particles.velocity[0].x, state.particles.velocity[1].x);
+    assert!((v0 + v1).abs() > 1e-4 * v0.abs(), "{v0} {v1}");
+}

@@ -265,15 +265,15 @@ pub struct Workspace {
     kick_factors: Vec<[f64; 2]>,
 }
 
-/// dt/(2 m) and dt/(2 I) of every particle (`Workspace::kick_factors`).
-fn kick_factors(p: &Particles, dt: f64) -> Vec<[f64; 2]> {
+/// Fills `out` with dt/(2 m) and dt/(2 I) of every particle
+/// (`Workspace::kick_factors`), reusing its storage.
+fn fill_kick_factors(out: &mut Vec<[f64; 2]>, p: &Particles, dt: f64) {
     let half = 0.5 * dt;
-    p.mass
-        .par_iter()
+    out.resize(p.len(), [0.0; 2]);
+    out.par_iter_mut()
         .with_min_len(MIN_TASK)
-        .zip(&p.inertia)
-        .map(|(&m, &inertia)| [half / m, half / inertia])
-        .collect()
+        .zip(p.mass.par_iter().zip(&p.inertia))
+        .for_each(|(k, (&m, &inertia))| *k = [half / m, half / inertia]);
 }
 
 /// Facet candidates listed per particle, so that pass 1 tests a few
@@ -701,11 +701,11 @@ impl Engine {
         let n = state.particles.len();
         let work = &mut self.work;
         if work.kick_factors.len() != n {
-            work.kick_factors = kick_factors(&state.particles, dt);
+            fill_kick_factors(&mut work.kick_factors, &state.particles, dt);
         }
         work.wall_hits.resize(n, [EMPTY_HIT; MAX_WALL_CONTACTS]);
         work.wall_hit_count.resize(n, 0);
-        let (facets, kick) = (&work.facets, &work.kick_factors[..]);
+        let (facets, half_kick) = (&work.facets, &work.kick_factors[..]);
         let guard = &mut self.guard;
         guard.at_risk.resize(n, false);
         let (pair_bound, wall_share) = (&guard.pair_bound, &guard.wall_share);
@@ -733,7 +733,7 @@ impl Engine {
                     let (first, len) = (c * chunk, xs.len());
                     let range = first..first + len;
                     let (f, t) = (&force[range.clone()], &torque[range.clone()]);
-                    let (m, kick) = (&mass[range.clone()], &kick[range.clone()]);
+                    let (m, half_kick) = (&mass[range.clone()], &half_kick[range.clone()]);
                     let (r, class) = (&radius[range.clone()], &class[range.clone()]);
                     let listed = &facets.count[range.clone()];
                     let (vs, ws) = (&mut vs[..len], &mut ws[..len]);
@@ -751,7 +751,7 @@ impl Engine {
                     };
                     for k in 0..len {
                         let (x, v, w) = (&mut xs[k], &mut vs[k], &mut ws[k]);
-                        let [over_m, over_inertia] = kick[k];
+                        let [over_m, over_inertia] = half_kick[k];
                         *v += f[k] * over_m;
                         *w += t[k] * over_inertia;
                         *x += *v * dt;
@@ -811,7 +811,11 @@ impl Engine {
             .spatial_order(&state.particles.position, &state.particles.id);
         state.particles.permute(&perm);
         state.walls = permuted(&state.walls, &perm);
-        self.work.kick_factors = kick_factors(&state.particles, self.params.dt);
+        fill_kick_factors(
+            &mut self.work.kick_factors,
+            &state.particles,
+            self.params.dt,
+        );
         // The facet candidates are listed from the new positions and pass
         // 1's facet contacts found again among them in the new order
         // (cheaper than moving them: most particles have none).
@@ -846,7 +850,9 @@ impl Engine {
         let index = &self.neighbours.index;
         let guard = &mut self.guard;
         let (share_max, share_max_wet) = (&guard.pair_share_max, &guard.pair_share_max_wet);
-        guard.pair_bound = (0..p.len())
+        let wall_share = &guard.wall_share;
+        // Each particle's pair bound, and `at_risk` of it without facets.
+        (guard.pair_bound, guard.at_risk_without_walls) = (0..p.len())
             .into_par_iter()
             .with_min_len(256)
             .map(|i| {
@@ -862,21 +868,9 @@ impl Engine {
                     };
                     bound += table[ci * nc + p.class[other] as usize];
                 }
-                bound
+                (bound, at_risk(bound, 0, wall_share[ci], p.mass[i]))
             })
-            .collect();
-        guard.at_risk_without_walls = (0..p.len())
-            .into_par_iter()
-            .with_min_len(256)
-            .map(|i| {
-                at_risk(
-                    guard.pair_bound[i],
-                    0,
-                    guard.wall_share[p.class[i] as usize],
-                    p.mass[i],
-                )
-            })
-            .collect();
+            .unzip();
         self.mark_at_risk(state);
         state.contacts.pairs = pairs;
         state.contacts.history = history;
@@ -1148,7 +1142,7 @@ impl Engine {
             treatment: self.damping_treatment,
         };
         let gravity = self.gravity;
-        let kick_factors = &work.kick_factors[..];
+        let half_kick = &work.kick_factors[..];
         let (radius, class, mass) = (&p.radius[..], &p.class[..], &p.mass[..]);
         let chunk = chunk_len(n);
         p.force
@@ -1166,8 +1160,7 @@ impl Engine {
                     let (first, len) = (c * chunk, fs.len());
                     let range = first..first + len;
                     let (r, m) = (&radius[range.clone()], &mass[range.clone()]);
-                    let (kick_factors, class) =
-                        (&kick_factors[range.clone()], &class[range.clone()]);
+                    let (half_kick, class) = (&half_kick[range.clone()], &class[range.clone()]);
                     let (hits, hit_counts) =
                         (&wall_hits[range.clone()], &wall_hit_count[range.clone()]);
                     let factors = &factors[range];
@@ -1208,7 +1201,7 @@ impl Engine {
                         fs[k] = force;
                         ts[k] = torque;
                         if kick {
-                            let [over_m, over_inertia] = kick_factors[k];
+                            let [over_m, over_inertia] = half_kick[k];
                             vs[k] += force * over_m;
                             ws[k] += torque * over_inertia;
                         }
