@@ -73,3 +73,12 @@ def test_trajectory_has_every_schema_entry(run_dir):
                 assert attr in f[path].attrs, entry
             else:
                 assert path in f, entry
+
+
+def test_convergence_table_columns_match_schema():
+    # The committed tables of the convergence study (analyze.py's output).
+    results = SCHEMAS.parent / "validation" / "convergence" / "results"
+    tables = sorted(results.rglob("convergence.csv"))
+    assert tables, "no committed convergence.csv"
+    for path in tables:
+        assert list(pd.read_csv(path).columns) == table_names("convergence.md"), path
