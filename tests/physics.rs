@@ -1,6 +1,7 @@
 //! Two-body and single-particle tests of the engine against closed forms.
 
 use drum::config::resolve::PairLaw;
+use drum::config::schema::GuardMode;
 use drum::config::{self, resolve, Params};
 use drum::model::{State, Vec3};
 use drum::physics::stability;
@@ -205,10 +206,16 @@ fn paper_damping_is_stable_where_explicit_damping_diverges() {
     );
 }
 
+/// The explicit update with its guard (never acting at t_c/2000) and the dashpot sweep.
+const GUARDS: [GuardMode; 2] = [GuardMode::Uniform, GuardMode::DashpotSweep];
+
 /// The `quick` preset with `restitution_clipped` at `target`, no friction
-/// (particles or walls), dt = t_c/2000.
-fn clipped_restitution_params(target: f64) -> Params {
+/// (particles or walls), dt = t_c/2000, stability guard `guard` (the
+/// dashpot sweep integrates the same law another way: the tests below hold
+/// for both).
+fn clipped_restitution_params(target: f64, guard: GuardMode) -> Params {
     let mut c = config::preset("quick").unwrap();
+    c.time.guard = guard;
     c.contact.damping = Some(config::schema::DampingModel::RestitutionClipped);
     c.contact.restitution = Some(target);
     c.contact.friction = 0.0;
@@ -223,8 +230,8 @@ fn clipped_restitution_params(target: f64) -> Params {
 /// where `restitution` (calibrated for the unclipped force) overshoots.
 #[test]
 fn clipped_restitution_mode_gives_the_target_for_every_class_pair() {
-    for target in [0.1, 0.5] {
-        let params = clipped_restitution_params(target);
+    for (target, guard) in [0.1, 0.5].into_iter().flat_map(|e| GUARDS.map(|g| (e, g))) {
+        let params = clipped_restitution_params(target, guard);
         for classes in [[0u8, 0u8], [0, 1], [0, 2], [1, 2]] {
             let speed = 0.02;
             let r = params.classes[classes[0] as usize].radius;
@@ -248,7 +255,7 @@ fn clipped_restitution_mode_gives_the_target_for_every_class_pair() {
             // for both; at t_c/500 the first gives 1.0 % and this fails.
             assert!(
                 (e - target).abs() < 0.01 * target,
-                "classes {classes:?}: e = {e}, target {target}"
+                "{guard:?} classes {classes:?}: e = {e}, target {target}"
             );
         }
     }
@@ -260,8 +267,8 @@ fn clipped_restitution_mode_gives_the_target_for_every_class_pair() {
 /// wall's own effective mass (the particle's) and the force clipped at >= 0.
 #[test]
 fn clipped_restitution_mode_gives_the_target_at_the_walls() {
-    for target in [0.1, 0.5] {
-        let params = clipped_restitution_params(target);
+    for (target, guard) in [0.1, 0.5].into_iter().flat_map(|e| GUARDS.map(|g| (e, g))) {
+        let params = clipped_restitution_params(target, guard);
         let mesh = drum::geometry::DrumMesh::new(
             params.drum.radius,
             params.drum.length,
@@ -295,7 +302,7 @@ fn clipped_restitution_mode_gives_the_target_at_the_walls() {
             // The tolerance of the pair test above, for the same reasons.
             assert!(
                 (e - target).abs() < 0.01 * target,
-                "class {class}: wall e = {e}, target {target}"
+                "{guard:?} class {class}: wall e = {e}, target {target}"
             );
         }
     }

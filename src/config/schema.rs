@@ -259,12 +259,20 @@ pub struct ContactConfig {
 ///   the dashpots leave: D' = min(D_i, max(L - K_i, L / 2)), K' = L - D'.
 ///   The dashpots keep at least half the budget, so a contact never turns
 ///   elastic to save its springs.
+/// - `DashpotSweep`: no dashpot is ever scaled. Every contact's dashpots
+///   (normal, tangential, lubrication; pairs and facets) leave the explicit
+///   update and act in a sweep over the contacts in a fixed order, each
+///   applying its exact pair decay to the velocities the sweep has reached
+///   (`physics::sweep`): unconditionally stable whatever c dt / m, so the
+///   budget holds the springs alone, which are scaled only where their own
+///   share exceeds the limit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum GuardMode {
     #[default]
     Uniform,
     DashpotsFirst,
+    DashpotSweep,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -292,7 +300,11 @@ pub struct TimeConfig {
 }
 
 impl GuardMode {
-    pub const ALL: [GuardMode; 2] = [GuardMode::Uniform, GuardMode::DashpotsFirst];
+    pub const ALL: [GuardMode; 3] = [
+        GuardMode::Uniform,
+        GuardMode::DashpotsFirst,
+        GuardMode::DashpotSweep,
+    ];
 
     pub fn is_uniform(&self) -> bool {
         *self == GuardMode::Uniform
@@ -303,6 +315,7 @@ impl GuardMode {
         match self {
             GuardMode::Uniform => "uniform",
             GuardMode::DashpotsFirst => "dashpots_first",
+            GuardMode::DashpotSweep => "dashpot_sweep",
         }
     }
 

@@ -46,7 +46,9 @@ use super::laws::capillary_richefeu::Richefeu;
 use super::laws::capillary_willett::Willett;
 use super::laws::hertz_mindlin::HertzMindlin;
 use super::laws::lubrication::Lubrication;
-use super::laws::spring_dashpot::{clipped_normal_force, elastic_force, tangential_force};
+use super::laws::spring_dashpot::{
+    clipped_normal_force, coulomb_capped, elastic_force, tangential_force,
+};
 use super::laws::{Capillary, NormalLaw};
 use crate::config::resolve::{PairCoefficients, PairLaw};
 use crate::config::schema::CapillaryLaw;
@@ -576,11 +578,19 @@ fn normal_parts_applied(
             c_lub = total * lub / (gamma_n + lub);
         }
     }
-    let applied = AppliedDamping {
-        normal: c_n * scale.dashpot,
-        tangential: c_t * scale.dashpot,
-        lubrication: c_lub * scale.dashpot,
-        k_t: k_t * scale.spring,
+    let applied = if treatment == DampingTreatment::Swept {
+        // The dashpot sweep adds every dashpot afterwards (`physics::sweep`).
+        AppliedDamping {
+            k_t: k_t * scale.spring,
+            ..AppliedDamping::default()
+        }
+    } else {
+        AppliedDamping {
+            normal: c_n * scale.dashpot,
+            tangential: c_t * scale.dashpot,
+            lubrication: c_lub * scale.dashpot,
+            k_t: k_t * scale.spring,
+        }
     };
     let v_n = cp.n.dot(&cp.v_rel);
     let contact = if touching {
@@ -615,6 +625,12 @@ pub fn evaluate(
     let v_n = cp.n.dot(&cp.v_rel);
     let v_t = cp.v_rel - cp.n * v_n;
     let mut spring = before.spring;
+    // Swept: the cap applies to spring plus dashpot, so the sweep caps.
+    let limit = if treatment == DampingTreatment::Swept {
+        f64::INFINITY
+    } else {
+        law.friction * parts.contact
+    };
     let f_t = if touching {
         tangential_force(
             &mut spring,
@@ -623,7 +639,7 @@ pub fn evaluate(
             dt,
             applied.k_t,
             applied.tangential,
-            law.friction * parts.contact,
+            limit,
         )
     } else {
         spring = Vec3::zeros();
@@ -635,11 +651,21 @@ pub fn evaluate(
     } else {
         0.0
     };
-    ContactResult {
-        force: PairForce {
+    let force = if treatment == DampingTreatment::Swept {
+        // Only the capillary force is explicit; the sweep applies the rest
+        // (`swept_force`), this pass gave the trial spring.
+        PairForce {
+            force: cp.n * parts.capillary,
+            n_cross_ft: Vec3::zeros(),
+        }
+    } else {
+        PairForce {
             force: cp.n * f_n + f_t,
             n_cross_ft: cp.n.cross(&f_t),
-        },
+        }
+    };
+    ContactResult {
+        force,
         spring,
         bridge: parts.bridge,
         share: stability_share(
@@ -650,5 +676,62 @@ pub fn evaluate(
             dt,
         ),
         spring_share: spring_share(k_n, applied.k_t, dt),
+    }
+}
+
+/// The dashpot sweep's visit of one contact (`physics::sweep`,
+/// [`DampingTreatment::Swept`]): the contact's force but the capillary one
+/// (which the explicit pass applied), from the relative velocity the sweep
+/// has reached, `cp.v_rel`: the springs at this step's overlap and trial
+/// spring, the dashpots with their exact-decay coefficients and never
+/// scaled, the normal contact force clipped at zero (eq. 2), lubrication
+/// (eqs. 9-10), and the Coulomb cap on spring plus dashpot (eq. 3).
+/// `after` is the contact's history of this step from the explicit pass (its
+/// bridge, and its trial spring rot(xi) + v_t dt, not capped there),
+/// `spring_scale` the guard's factor on the springs. Returns the force on i
+/// (j gets the opposite) and sets `spring` to the spring after the cap.
+///
+/// Without springs, a contact alone has its relative normal velocity u_n
+/// become u_n exp(-c_n dt / m_eff) and its tangential one u_t exp(-c_t dt /
+/// m_t), the closed form of m du/dt = -c u, as with the exact-decay
+/// coefficients of the explicit update. Capped, the spring is reset to carry
+/// the capped force alone, -f / k_t, not -(f + c_t u_t) / k_t as in the
+/// explicit update: c_t u_t is here the impulse of a decay within the step
+/// (up to m_t u_t / dt), which a spring must not store.
+#[inline]
+pub fn swept_force(
+    law: &ContactLaw,
+    wet: Option<&WetPair>,
+    cp: &ContactPoint,
+    after: PairHistory,
+    dt: f64,
+    spring_scale: f64,
+    spring: &mut Vec3,
+) -> PairForce {
+    let scale = GuardScale {
+        spring: spring_scale,
+        dashpot: 1.0,
+    };
+    // `after.bridge` gives the same bridge as the state before the step did.
+    let (parts, applied) =
+        normal_parts_applied(law, wet, cp, after, dt, scale, DampingTreatment::Stable);
+    let v_n = cp.n.dot(&cp.v_rel);
+    let v_t = cp.v_rel - cp.n * v_n;
+    *spring = after.spring;
+    let f_t = if cp.gap < 0.0 {
+        coulomb_capped(
+            spring,
+            -(*spring * applied.k_t) - v_t * applied.tangential,
+            &Vec3::zeros(),
+            applied.k_t,
+            0.0,
+            law.friction * parts.contact,
+        )
+    } else {
+        Vec3::zeros()
+    };
+    PairForce {
+        force: cp.n * (parts.contact + parts.lubrication) + f_t,
+        n_cross_ft: cp.n.cross(&f_t),
     }
 }

@@ -32,6 +32,14 @@
 //!    a-priori bound `physics::stability::guard_bound`, with the densest possible neighbourhood,
 //!    says at start whether this can happen at all; the Coulomb limit mu f_n
 //!    never changes, only how fast the contact relaxes towards it.
+//! 3. **The dashpot sweep** (`time.guard = "dashpot_sweep"`,
+//!    [`DampingTreatment::Swept`], `physics::sweep`): instead of scaling the
+//!    dashpots, take them out of the explicit update and apply each
+//!    contact's exact pair decay in turn, in a fixed order, to the velocities
+//!    the sweep has reached. Each application is a momentum-conserving
+//!    contraction of one contact's relative velocity, so the sweep is stable
+//!    whatever c dt / m and however many contacts a particle has; the
+//!    stability sums then hold the springs alone.
 
 /// Tangential effective mass over the normal one for two solid spheres.
 pub const TANGENTIAL_MASS_FACTOR: f64 = 2.0 / 7.0;
@@ -142,6 +150,12 @@ pub fn particle_factors(mode: GuardMode, s: f64, k: f64) -> GuardScale {
     };
     match mode {
         GuardMode::Uniform => GuardScale::uniform(guard_scale(s, 0.0)),
+        // The sums hold the springs alone (`DampingTreatment::Swept`); the
+        // swept dashpots are never scaled.
+        GuardMode::DashpotSweep => GuardScale {
+            spring: guard_scale(s, 0.0),
+            dashpot: 1.0,
+        },
         GuardMode::DashpotsFirst => {
             // D' = min(D, max(L - K, L / 2)), K' = L - D', in two cases so
             // that a spring that fits is not scaled by a rounding error.
@@ -172,6 +186,10 @@ pub enum DampingTreatment {
     /// The raw coefficients, explicitly: diverges once c dt / m_eff > 2
     /// (kept so that tests can show what the plain update does).
     Explicit,
+    /// No dashpot in the explicit forces (and no Coulomb cap there, as the cap
+    /// applies to spring plus dashpot): the dashpot sweep (`physics::sweep`)
+    /// adds them with their exact-decay coefficients, unscaled, and caps.
+    Swept,
 }
 
 #[cfg(test)]

@@ -7,6 +7,7 @@ pub mod laws;
 pub mod neighbours;
 pub mod stability;
 pub mod step;
+pub mod sweep;
 
 pub use contact::{ContactModel, NormalParts};
 pub use damping::DampingTreatment;

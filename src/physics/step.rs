@@ -21,6 +21,13 @@
 //!    do not interact skipped, their force being zero) + its facet contacts,
 //!    then the second half kick.
 //!
+//! Under the `dashpot_sweep` guard ([`DampingTreatment::Swept`]) passes 3-6
+//! apply gravity and the capillary forces only, pass 6 does not kick, and
+//! 7. [`Engine::sweep_dashpots`] visits every interacting contact in a fixed
+//!    order of particle ids and applies the rest of its law, dashpots
+//!    unscaled (`physics::sweep`); then each particle's forces are summed in
+//!    pair order and it gets the second half kick.
+//!
 //! No pass writes memory another thread reads in the same pass, and every sum
 //! runs in a fixed order over fixed chunks, so the result is bitwise
 //! independent of the number of threads. [`Engine::step`] returns a
@@ -32,6 +39,7 @@ use super::contact::{
 };
 use super::damping::{self, DampingTreatment, GuardMode, GuardScale};
 use super::neighbours::{NeighbourList, SECOND};
+use super::sweep::{self, SweepBuffers, SweepOrder, SweepWalls};
 use crate::config::Params;
 use crate::geometry::{DrumMesh, FacetHit, Feature, MAX_WALL_HITS};
 use crate::model::state::{permuted, PairHistory, Particles, WallContacts, MAX_WALL_CONTACTS};
@@ -49,6 +57,9 @@ pub struct PhaseTimes {
     pub walls_and_sums: f64,
     pub rescale_and_commit: f64,
     pub gather_and_kick: f64,
+    /// The dashpot sweep and the pass that adds its forces and kicks
+    /// (`dashpot_sweep` guard only; `gather_and_kick` then holds the gather alone).
+    pub dashpot_sweep: f64,
 }
 
 impl std::ops::AddAssign for PhaseTimes {
@@ -59,6 +70,7 @@ impl std::ops::AddAssign for PhaseTimes {
         self.walls_and_sums += o.walls_and_sums;
         self.rescale_and_commit += o.rescale_and_commit;
         self.gather_and_kick += o.gather_and_kick;
+        self.dashpot_sweep += o.dashpot_sweep;
     }
 }
 
@@ -263,6 +275,16 @@ pub struct Workspace {
     /// the particle count changes; empty after `invalidate_neighbours`. The
     /// engine's dt is fixed (a change of dt builds a new engine).
     kick_factors: Vec<[f64; 2]>,
+    /// The dashpot sweep's fixed order (made at builds; `dashpot_sweep` only).
+    sweep_order: SweepOrder,
+    /// The sweep's predicted velocities v~, w~ (storage order).
+    sweep_velocity: Vec<Vec3>,
+    sweep_angular_velocity: Vec<Vec3>,
+    /// Per pair, its force from the dashpot sweep (active pairs; added to
+    /// the explicit capillary force in `pair_force`).
+    pair_swept: Vec<PairForce>,
+    /// Per particle, its facet contacts' forces and torques from the sweep.
+    wall_swept: Vec<[Vec3; 2]>,
 }
 
 /// Fills `out` with dt/(2 m) and dt/(2 I) of every particle
@@ -516,18 +538,27 @@ impl Engine {
         );
         let neighbours = NeighbourList::new(half, cell, params.skin, model.reach());
         let dt = params.dt;
-        let pair_share_max: Vec<f64> = model.pairs.iter().map(|l| l.max_share(0.0, dt)).collect();
+        // Under the dashpot sweep the sums hold the springs alone.
+        let swept = params.guard == GuardMode::DashpotSweep;
+        let share_of = |l: &ContactLaw, lubrication: f64| {
+            if swept {
+                l.max_spring_share(dt)
+            } else {
+                l.max_share(lubrication, dt)
+            }
+        };
+        let pair_share_max: Vec<f64> = model.pairs.iter().map(|l| share_of(l, 0.0)).collect();
         let pair_share_max_wet = match &model.wet {
             Some(_) => model
                 .pairs
                 .iter()
                 .zip(model.lubrication_max())
-                .map(|(l, lub)| l.max_share(lub, dt))
+                .map(|(l, lub)| share_of(l, lub))
                 .collect(),
             None => pair_share_max.clone(),
         };
         let guard = GuardTables {
-            wall_share: model.walls.iter().map(|l| l.max_share(0.0, dt)).collect(),
+            wall_share: model.walls.iter().map(|l| share_of(l, 0.0)).collect(),
             wall_spring_share: model.walls.iter().map(|l| l.max_spring_share(dt)).collect(),
             pair_share_max,
             pair_share_max_wet,
@@ -546,7 +577,11 @@ impl Engine {
         };
         Engine {
             gravity: Vec3::new(0.0, -params.drum.gravity, 0.0),
-            damping_treatment: DampingTreatment::Stable,
+            damping_treatment: if swept {
+                DampingTreatment::Swept
+            } else {
+                DampingTreatment::Stable
+            },
             guard_mode: params.guard,
             params,
             model,
@@ -588,8 +623,16 @@ impl Engine {
         (report.scaled, report.springs_scaled) = (scaled.pairs, scaled.springs);
         (report.min_scale, report.min_spring_scale) = (scaled.min_scale, scaled.min_spring_scale);
         report.times.rescale_and_commit = lap(&mut clock);
-        self.gather_walls_and_kick(state, true);
-        report.times.gather_and_kick = lap(&mut clock);
+        if self.damping_treatment == DampingTreatment::Swept {
+            self.gather_walls_and_kick(state, false);
+            report.times.gather_and_kick = lap(&mut clock);
+            self.sweep_dashpots(state);
+            self.add_swept_forces_and_kick(state, true);
+            report.times.dashpot_sweep = lap(&mut clock);
+        } else {
+            self.gather_walls_and_kick(state, true);
+            report.times.gather_and_kick = lap(&mut clock);
+        }
         report
     }
 
@@ -604,6 +647,10 @@ impl Engine {
         let exceeded = self.stability_sums(state);
         let _ = self.guard_and_commit(state, exceeded);
         self.gather_walls_and_kick(state, false);
+        if self.damping_treatment == DampingTreatment::Swept {
+            self.sweep_dashpots(state);
+            self.add_swept_forces_and_kick(state, false);
+        }
         state.contacts.history = history;
         state.walls = walls;
     }
@@ -872,6 +919,9 @@ impl Engine {
             })
             .unzip();
         self.mark_at_risk(state);
+        if self.damping_treatment == DampingTreatment::Swept {
+            self.work.sweep_order = SweepOrder::new(&pairs, &p.id);
+        }
         state.contacts.pairs = pairs;
         state.contacts.history = history;
         self.work.wall_history_count = state.walls.iter().map(|w| w.len).collect();
@@ -974,7 +1024,7 @@ impl Engine {
         let n = p.len();
         let work = &mut self.work;
         work.guard_factor.resize(n, GuardScale::UNSCALED);
-        if self.damping_treatment != DampingTreatment::Stable || !self.guard.any_at_risk {
+        if self.damping_treatment == DampingTreatment::Explicit || !self.guard.any_at_risk {
             if self.guard.factors_set {
                 work.guard_factor
                     .iter_mut()
@@ -985,6 +1035,7 @@ impl Engine {
         }
         let mode = self.guard_mode;
         let split = mode == GuardMode::DashpotsFirst;
+        let swept = self.damping_treatment == DampingTreatment::Swept;
         let index = &self.neighbours.index;
         let (shares, spring_shares) = (&work.pair_share, &work.pair_spring_share);
         let (wall_share, wall_spring_share) =
@@ -1040,6 +1091,8 @@ impl Engine {
                             .map(|h| law.share_at(-h.overlap, dt))
                             .fold((0.0, 0.0), |(a, b), (s, k)| (a + s, b + k))
                     };
+                    // (Swept: the sums hold the springs alone.)
+                    let wall_term = if swept { wall_spring_term } else { wall_term };
                     let entries = &index.entries[offsets[k] as usize..offsets[k + 1] as usize];
                     let s = sum_of(entries, wall_term, shares) / mass[k];
                     let springs = if split {
@@ -1121,7 +1174,7 @@ impl Engine {
     fn gather_walls_and_kick(&mut self, state: &mut State, kick: bool) {
         let dt = self.params.dt;
         let (rot, wall_omega) = self.wall_frame(state);
-        let stable = self.damping_treatment == DampingTreatment::Stable;
+        let stable = self.damping_treatment != DampingTreatment::Explicit;
         let State {
             particles: p,
             walls,
@@ -1208,6 +1261,116 @@ impl Engine {
                     }
                 },
             );
+    }
+
+    /// The dashpot sweep (`physics::sweep`): each particle's predicted
+    /// velocity from pass 6's explicit forces, then the sweep over the
+    /// interacting contacts in its fixed order, which sets the swept
+    /// forces and the springs the Coulomb cap resets.
+    fn sweep_dashpots(&mut self, state: &mut State) {
+        let (rot, wall_omega) = self.wall_frame(state);
+        let State {
+            particles: p,
+            contacts,
+            walls,
+            ..
+        } = state;
+        let n = p.len();
+        let work = &mut self.work;
+        if work.sweep_order.particles.len() != n
+            || work.sweep_order.pairs.len() != contacts.pairs.len()
+        {
+            work.sweep_order = SweepOrder::new(&contacts.pairs, &p.id);
+        }
+        if work.kick_factors.len() != n {
+            fill_kick_factors(&mut work.kick_factors, p, self.params.dt);
+        }
+        let half_kick = &work.kick_factors[..];
+        work.sweep_velocity.resize(n, Vec3::zeros());
+        work.sweep_angular_velocity.resize(n, Vec3::zeros());
+        work.sweep_velocity
+            .par_iter_mut()
+            .with_min_len(MIN_TASK)
+            .zip(work.sweep_angular_velocity.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (v, w))| {
+                // v~ = v + dt F / m: both half kicks of this step's force.
+                let [over_m, over_inertia] = half_kick[i];
+                *v = p.velocity[i] + p.force[i] * (2.0 * over_m);
+                *w = p.angular_velocity[i] + p.torque[i] * (2.0 * over_inertia);
+            });
+        work.pair_swept
+            .resize(contacts.pairs.len(), PairForce::default());
+        work.wall_swept.resize(n, [Vec3::zeros(); 2]);
+        sweep::sweep(
+            &self.model,
+            p,
+            &contacts.pairs,
+            &work.pair_active,
+            &mut contacts.history,
+            walls,
+            &SweepWalls {
+                rot,
+                wall_omega,
+                hits: &work.wall_hits,
+                counts: &work.wall_hit_count,
+            },
+            &work.guard_factor,
+            &work.sweep_order,
+            SweepBuffers {
+                velocity: &mut work.sweep_velocity,
+                angular_velocity: &mut work.sweep_angular_velocity,
+                pair_swept: &mut work.pair_swept,
+                wall_swept: &mut work.wall_swept,
+            },
+        );
+    }
+
+    /// After the dashpot sweep: per particle, its explicit force (pass 6)
+    /// plus its facet contacts' swept forces plus its pairs' swept forces in
+    /// pair order, and with `kick` the second half kick.
+    fn add_swept_forces_and_kick(&mut self, state: &mut State, kick: bool) {
+        let p = &mut state.particles;
+        let n = p.len();
+        let index = &self.neighbours.index;
+        let work = &self.work;
+        let (swept, active) = (&work.pair_swept[..], &work.pair_active[..]);
+        let (walls, half_kick, radius) =
+            (&work.wall_swept[..], &work.kick_factors[..], &p.radius[..]);
+        let chunk = chunk_len(n);
+        p.force
+            .par_chunks_mut(chunk)
+            .zip(p.torque.par_chunks_mut(chunk))
+            .zip(p.velocity.par_chunks_mut(chunk))
+            .zip(p.angular_velocity.par_chunks_mut(chunk))
+            .enumerate()
+            .for_each(|(c, (((fs, ts), vs), ws))| {
+                let first = c * chunk;
+                for k in 0..fs.len() {
+                    let i = first + k;
+                    let [mut force, mut torque] = walls[i];
+                    force += fs[k];
+                    torque += ts[k];
+                    for &e in
+                        &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize]
+                    {
+                        let pair = (e & !SECOND) as usize;
+                        if !active[pair] {
+                            continue;
+                        }
+                        let pc = &swept[pair];
+                        force += negated_if(pc.force, e & SECOND != 0);
+                        torque -= pc.n_cross_ft * radius[i];
+                    }
+                    fs[k] = force;
+                    ts[k] = torque;
+                    if kick {
+                        let [over_m, over_inertia] = half_kick[i];
+                        vs[k] += force * over_m;
+                        ws[k] += torque * over_inertia;
+                    }
+                }
+            });
     }
 
     /// Elastic energy stored in normal and tangential springs of particle

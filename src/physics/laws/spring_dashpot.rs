@@ -58,18 +58,32 @@ pub fn tangential_force(
     c_t: f64,
     limit: f64,
 ) -> Vec3 {
-    let mut s = rotate_into_tangent_plane(*spring, n) + v_t * dt;
-    let mut f = -(s * k_t) - v_t * c_t;
+    *spring = rotate_into_tangent_plane(*spring, n) + v_t * dt;
+    coulomb_capped(spring, -(*spring * k_t) - v_t * c_t, v_t, k_t, c_t, limit)
+}
+
+/// The Coulomb cap of eq. (3) on a tangential force `f` = -k_t xi - c_t v_t:
+/// where |f| exceeds `limit` = mu f_n, `f` scaled to it and the spring `xi`
+/// reset to the value consistent with the capped force (LAMMPS' `history`
+/// convention, -k_t xi - c_t v_t = f). Returns the force.
+#[inline]
+pub fn coulomb_capped(
+    spring: &mut Vec3,
+    mut f: Vec3,
+    v_t: &Vec3,
+    k_t: f64,
+    c_t: f64,
+    limit: f64,
+) -> Vec3 {
     let f2 = f.norm_squared();
     if f2 > limit * limit {
         f *= limit / f2.sqrt();
-        s = if k_t > 0.0 {
+        *spring = if k_t > 0.0 {
             -(f + v_t * c_t) / k_t
         } else {
             Vec3::zeros()
         };
     }
-    *spring = s;
     f
 }
 
