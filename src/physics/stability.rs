@@ -2,9 +2,10 @@
 //! hold at this time step, and whether the stiff-damping guard of
 //! `physics::damping` can act at all.
 
-use super::contact::ContactModel;
+use super::contact::{ContactLaw, ContactModel};
 use super::damping::STABILITY_LIMIT;
 use crate::config::resolve::TimeScales;
+use crate::config::schema::GuardMode;
 use crate::config::Params;
 use serde::Serialize;
 
@@ -37,8 +38,10 @@ pub fn kissing_bound(big: f64, r: f64) -> f64 {
 /// A-priori upper bound of s_i over all particles, with the largest number of
 /// spheres of each class that can touch one sphere (solid-angle bound), three
 /// wall facets, and `extra_normal(a, b)` added to each class pair's normal
-/// damping (the largest lubrication coefficient of wet pairs). The guard can
-/// only act if this exceeds [`STABILITY_LIMIT`].
+/// damping (the largest lubrication coefficient of wet pairs). Under the
+/// dashpot sweep (`time.guard = "dashpot_sweep"`) the sums hold the springs
+/// alone, and so does this bound. The guard can only act if this exceeds
+/// [`STABILITY_LIMIT`].
 pub fn guard_bound(
     params: &Params,
     model: &ContactModel,
@@ -46,16 +49,24 @@ pub fn guard_bound(
 ) -> f64 {
     let nc = params.n_classes();
     let dt = params.dt;
+    let swept = params.guard == GuardMode::DashpotSweep;
+    let share = |law: &ContactLaw, extra: f64| {
+        if swept {
+            law.max_spring_share(dt)
+        } else {
+            law.max_share(extra, dt)
+        }
+    };
     let mut bound: f64 = 0.0;
     for a in 0..nc {
         let class = &params.classes[a];
         let worst_pair = (0..nc)
             .map(|b| {
                 kissing_bound(class.radius, params.classes[b].radius)
-                    * model.pairs[a * nc + b].max_share(extra_normal(a, b), dt)
+                    * share(&model.pairs[a * nc + b], extra_normal(a, b))
             })
             .fold(0.0, f64::max);
-        bound = bound.max((worst_pair + 3.0 * model.walls[a].max_share(0.0, dt)) / class.mass);
+        bound = bound.max((worst_pair + 3.0 * share(&model.walls[a], 0.0)) / class.mass);
     }
     bound
 }

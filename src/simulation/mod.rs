@@ -794,8 +794,11 @@ pub fn describe(p: &Params) -> String {
 pub fn stability_text(p: &Params) -> String {
     let s = crate::physics::stability::report(p);
     let ts = &s.time_scales;
+    let swept = p.guard == crate::config::schema::GuardMode::DashpotSweep;
     let regime = |x: f64| {
-        if x < 1.0 {
+        if swept {
+            "dashpot sweep, exact pair decay"
+        } else if x < 1.0 {
             "explicit"
         } else {
             "stiff: exact pair decay"
@@ -804,7 +807,7 @@ pub fn stability_text(p: &Params) -> String {
     format!(
         "time step dt = {:.4e} s; smallest-pair collision time t_c = {:.4e} s (t_c/dt = {:.2}){}\n\
          stability: sqrt(k_n/m_eff) dt = {:.3} (limit 2), sqrt(k_t/m_t) dt = {:.3} (limit 2), omega dt = {:.3e} rad\n\
-         damping: gamma_n dt/m_eff = {:.3} ({}), gamma_t dt/m_t = {:.3} ({}), lubrication at contact c dt/m_eff = {:.3} ({}); stability sum bound {:.3} (limit 0.9) -> guard {}",
+         damping: gamma_n dt/m_eff = {:.3} ({}), gamma_t dt/m_t = {:.3} ({}), lubrication at contact c dt/m_eff = {:.3} ({}); stability sum bound {:.3}{} (limit 0.9) -> guard {}",
         p.dt,
         ts.collision_time_min,
         ts.collision_time_min / p.dt,
@@ -827,6 +830,7 @@ pub fn stability_text(p: &Params) -> String {
         s.lubrication_damping_ratio,
         regime(s.lubrication_damping_ratio),
         s.damping_guard_bound,
+        if swept { " (springs alone)" } else { "" },
         if s.damping_guard { "can act" } else { "cannot act" },
     )
 }

@@ -24,7 +24,7 @@
 #   WORK_DIR default /work/bg/conv; SEEDS default "1 2 3"
 #   DRUM=path/to/drum (default target/release/drum), THREADS (default 1), NICE (default 19)
 #   DTS="1e-7 5e-8 2.5e-8 tc20" (default; tc<N> = t_c/N)
-#   GUARD=uniform|dashpots_first: the branches continue with this stability
+#   GUARD=uniform|dashpots_first|dashpot_sweep: the branches continue with this stability
 #   guard (`drum resume --guard`; default `uniform`, always passed explicitly); their
 #   summaries go to results/guard-$GUARD/ (the uniform study's stay in results/)
 set -euo pipefail
@@ -128,6 +128,17 @@ run_branch() {
   fi
 }
 
+# The saved wetting state of SEED: this guard's, or another study's (the
+# wetting checkpoint is the dry `paper` run's, whatever guard the branches
+# continue with).
+saved_wetting_state() {
+  local f
+  for f in "$STATE/base_s$1_rot0004.h5" validation/convergence/state/guard-*/base_s$1_rot0004.h5; do
+    if [ -f "$f" ]; then echo "$f"; return 0; fi
+  done
+  return 1
+}
+
 # True when the committed result for (seed, dt) already reaches the wet end:
 # a new machine has no work directory, and those branches need no rerun.
 committed() {
@@ -153,8 +164,8 @@ for seed in $SEEDS; do
     done
     continue
   fi
-  if [ -z "$wet_ckpt" ] && [ -f "$STATE/base_s${seed}_rot0004.h5" ]; then
-    wet_ckpt=$STATE/base_s${seed}_rot0004.h5
+  if [ -z "$wet_ckpt" ] && saved_base=$(saved_wetting_state "$seed"); then
+    wet_ckpt=$saved_base
     echo "$(date -u +%FT%TZ) seed $seed: wetting state from $wet_ckpt"
   else
     run_branch "$base" 4 run --preset paper --seed "$seed" --rotations 4
