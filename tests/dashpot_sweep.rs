@@ -11,7 +11,7 @@ use drum::model::snapshot::Snapshot;
 use drum::model::state::PairHistory;
 use drum::model::{State, Vec3};
 use drum::observe::kinetic_energy;
-use drum::physics::contact::{swept_force, ContactPoint};
+use drum::physics::contact::{swept_correction, ContactPoint};
 use drum::physics::{DampingTreatment, Engine};
 use drum::scenario::custom::{build, Placed};
 use drum::scenario::run::Simulation;
@@ -84,7 +84,7 @@ fn momentum_and_scale(state: &State) -> (Vec3, f64) {
 }
 
 /// One visit of a dry 10-10 contact at t_c/20 (overlap 1e-18 m, a fresh
-/// spring): the impulse it returns turns the relative normal velocity u_n
+/// spring): with the explicit pass's spring force, the impulse it returns turns the relative normal velocity u_n
 /// into u_n exp(-gamma_n dt / m_eff) + k_n delta dt / m_eff and the
 /// tangential one into u_t exp(-gamma_t dt / m_t), m_t = m_eff / 3.5 for
 /// solid spheres: the closed form of m du/dt = -c u over dt, plus the
@@ -106,7 +106,7 @@ fn one_visit_decays_a_contact_by_the_closed_form() {
     let mut law = engine.model.pairs[0];
     law.friction = 1e6;
     let mut spring = Vec3::zeros();
-    let f = swept_force(
+    let f = swept_correction(
         &law,
         None,
         &cp,
@@ -115,14 +115,16 @@ fn one_visit_decays_a_contact_by_the_closed_form() {
         1.0,
         &mut spring,
     );
-    // The impulse f dt on i and -f dt on j, with the torque -r (n x f_t) dt on both.
-    let dv = f.force * (dt / c.mass);
+    // The explicit pass's force (the spring at the overlap; the trial spring
+    // is zero) plus the correction, f dt on i and -f dt on j, with the torque
+    // -r (n x f_t) dt on both.
+    let k_n = 100.0; // Table 1
+    let dv = (f.force + n * (k_n * 1e-18)) * (dt / c.mass);
     let dw = -f.n_cross_ft * (c.radius * dt / c.inertia);
     let after = cp.v_rel + dv + dv - (dw * c.radius + dw * c.radius).cross(&n);
     let (gamma_n, gamma_t) = (law.gamma_n_at_contact().unwrap(), law.gamma_t().unwrap());
     let m_eff = law.m_eff;
     assert!(gamma_n * dt / m_eff > 0.5, "the test wants a stiff dashpot");
-    let k_n = 100.0; // Table 1
     let expected_n = u_n * (-gamma_n * dt / m_eff).exp() + k_n * 1e-18 * dt / m_eff;
     let expected_t = u_t * (-gamma_t * dt / (m_eff / 3.5)).exp();
     let got_n = after.dot(&n);
@@ -246,4 +248,99 @@ fn a_swept_run_resumes_bitwise() {
         sim.rotate(0.35, |_, _| Ok(()), |_| {}, |_| {}).unwrap();
     }
     assert_eq!(state_blake3(&sim.state), state_blake3(&resumed.state));
+}
+
+/// Two 10 um spheres stacked on a facet of the drum under gravity (along
+/// the facet's inward normal), released at half their static overlaps: once
+/// settled, the springs alone carry the static load, as in the law: the
+/// facet contact's overlap is 2 m g / k_n and the pair's m g / k_n (relative
+/// 1e-6: the damping time m / gamma_n is 4e-8 s, 0.2 ms of settling is 5000
+/// of them). A dashpot that answered the step's own gravity impulse would
+/// carry part of the load (k delta = m g exp(-gamma dt / m) for one sphere
+/// on a facet); `dashpots_first` is held to the same.
+#[test]
+fn static_loads_are_carried_by_the_springs_alone() {
+    for guard in [GuardMode::DashpotSweep, GuardMode::DashpotsFirst] {
+        let params = paper_at_tc20(guard, 1e-3);
+        let mesh = drum::geometry::DrumMesh::new(
+            params.drum.radius,
+            params.drum.length,
+            params.drum.sides,
+        );
+        let facet = mesh.facets[4 * (3 * params.drum.sides as usize / 4) + 2].clone();
+        let centroid = (facet.a + facet.b + facet.c) / 3.0;
+        let (r, m) = (params.classes[0].radius, params.classes[0].mass);
+        let k_n = params.pairs[0].linear_k_n().unwrap();
+        let k_wall = params.walls[0].linear_k_n().unwrap();
+        let g = 9.81;
+        let (wall_overlap, pair_overlap) = (2.0 * m * g / k_wall, m * g / k_n);
+        let up = facet.normal;
+        let placed = [
+            Placed {
+                position: centroid + up * (r - 0.5 * wall_overlap),
+                velocity: Vec3::zeros(),
+                class: 0,
+            },
+            Placed {
+                position: centroid + up * (3.0 * r - 0.5 * wall_overlap - 0.5 * pair_overlap),
+                velocity: Vec3::zeros(),
+                class: 0,
+            },
+        ];
+        let (mut engine, mut state) = build(params.clone(), &placed);
+        engine.gravity = -up * g;
+        engine.initial_forces(&mut state);
+        let steps = (2e-4 / params.dt).round() as u64;
+        for _ in 0..steps {
+            engine.step(&mut state);
+        }
+        let p = &state.particles;
+        let (lower, upper) =
+            if (p.position[0] - centroid).dot(&up) < (p.position[1] - centroid).dot(&up) {
+                (0, 1)
+            } else {
+                (1, 0)
+            };
+        let got_wall = r - (p.position[lower] - centroid).dot(&up);
+        let got_pair = 2.0 * r - (p.position[upper] - p.position[lower]).norm();
+        assert!(
+            (got_wall / wall_overlap - 1.0).abs() < 1e-6,
+            "{guard:?}: facet overlap {got_wall}, static {wall_overlap}"
+        );
+        assert!(
+            (got_pair / pair_overlap - 1.0).abs() < 1e-6,
+            "{guard:?}: pair overlap {got_pair}, static {pair_overlap}"
+        );
+    }
+}
+
+/// `drum pair`'s per-slot columns are the explicit update's, so a pair run
+/// under the sweep is refused with the key and the allowed values.
+#[test]
+fn a_pair_run_refuses_the_sweep_with_the_key_and_allowed_values() {
+    let mut set = toml::Table::new();
+    set.insert("time.guard".into(), "dashpot_sweep".into());
+    let spec = drum::scenario::pair::PairSpec {
+        preset: "quick".into(),
+        set,
+        classes: [0, 0],
+        wet: false,
+        initial_bridge: false,
+        motion: drum::scenario::pair::Motion::Collision,
+        speed: 0.01,
+        start_gap: 1e-5,
+        end_gap: 1e-5,
+        record_every: 1,
+    };
+    let err = drum::scenario::pair::PairRun::new(spec)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        err.contains("time.guard")
+            && err.contains("dashpot_sweep")
+            && err.contains("\"dashpots_first\""),
+        "{err}"
+    );
+    assert!(!err.contains('\n'), "one line: {err}");
 }

@@ -32,7 +32,7 @@ pub struct ResumeArgs {
     /// `time.wet_guard` still acts at the wetting unless `--guard` is given).
     #[arg(long)]
     pub dt: Option<f64>,
-    /// Continue with this stability guard, `uniform` or `dashpots_first`
+    /// Continue with this stability guard, `uniform`, `dashpots_first` or `dashpot_sweep`
     /// (`time.guard`; convergence studies): like --dt, a numerical treatment
     #[arg(long)]
     pub guard: Option<String>,

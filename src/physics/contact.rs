@@ -651,18 +651,9 @@ pub fn evaluate(
     } else {
         0.0
     };
-    let force = if treatment == DampingTreatment::Swept {
-        // Only the capillary force is explicit; the sweep applies the rest
-        // (`swept_force`), this pass gave the trial spring.
-        PairForce {
-            force: cp.n * parts.capillary,
-            n_cross_ft: Vec3::zeros(),
-        }
-    } else {
-        PairForce {
-            force: cp.n * f_n + f_t,
-            n_cross_ft: cp.n.cross(&f_t),
-        }
+    let force = PairForce {
+        force: cp.n * f_n + f_t,
+        n_cross_ft: cp.n.cross(&f_t),
     };
     ContactResult {
         force,
@@ -680,26 +671,32 @@ pub fn evaluate(
 }
 
 /// The dashpot sweep's visit of one contact (`physics::sweep`,
-/// [`DampingTreatment::Swept`]): the contact's force but the capillary one
-/// (which the explicit pass applied), from the relative velocity the sweep
-/// has reached, `cp.v_rel`: the springs at this step's overlap and trial
-/// spring, the dashpots with their exact-decay coefficients and never
-/// scaled, the normal contact force clipped at zero (eq. 2), lubrication
-/// (eqs. 9-10), and the Coulomb cap on spring plus dashpot (eq. 3).
-/// `after` is the contact's history of this step from the explicit pass (its
-/// bridge, and its trial spring rot(xi) + v_t dt, not capped there),
-/// `spring_scale` the guard's factor on the springs. Returns the force on i
-/// (j gets the opposite) and sets `spring` to the spring after the cap.
+/// [`DampingTreatment::Swept`]): what its dashpots change in its force,
+/// with their exact-decay coefficients and never scaled, acting on
+/// `cp.v_rel`, the relative velocity the sweep has reached (the half-step
+/// velocity plus the impulses of the contacts visited before). The explicit
+/// pass applied the springs (the elastic force at this step's overlap, the
+/// trial spring rot(xi) + v_t dt, not capped) and the capillary force; the
+/// visit adds the normal dashpot and lubrication (eqs. 2, 9-10), the
+/// tangential dashpot (eq. 3), and what the law's bounds on the total then
+/// take away: the clip of the normal contact force at zero and the Coulomb
+/// cap on spring plus dashpot. `after` is the contact's history of this
+/// step from the explicit pass (its bridge and trial spring),
+/// `spring_scale` the guard's factor on the springs. Returns what to add to
+/// the explicit force on i (j gets the opposite), and sets `spring` to the
+/// spring after the cap.
 ///
-/// Without springs, a contact alone has its relative normal velocity u_n
-/// become u_n exp(-c_n dt / m_eff) and its tangential one u_t exp(-c_t dt /
-/// m_t), the closed form of m du/dt = -c u, as with the exact-decay
-/// coefficients of the explicit update. Capped, the spring is reset to carry
-/// the capped force alone, -f / k_t, not -(f + c_t u_t) / k_t as in the
+/// A contact visited first, or alone, gets exactly the explicit update's
+/// force (with the exact-decay coefficients, unscaled): its relative normal
+/// velocity u_n becomes u_n exp(-c_n dt / m_eff) and its tangential one u_t
+/// exp(-c_t dt / m_t) under its dashpots, the closed form of m du/dt = -c u.
+/// At rest every correction is zero, so static loads are carried by the
+/// springs alone, as in the law. Capped, the spring is reset to carry the
+/// capped force alone, -f / k_t, not -(f + c_t u_t) / k_t as in the
 /// explicit update: c_t u_t is here the impulse of a decay within the step
-/// (up to m_t u_t / dt), which a spring must not store.
+/// (up to m_t u_t / dt), which a spring should not store.
 #[inline]
-pub fn swept_force(
+pub fn swept_correction(
     law: &ContactLaw,
     wet: Option<&WetPair>,
     cp: &ContactPoint,
@@ -718,20 +715,27 @@ pub fn swept_force(
     let v_n = cp.n.dot(&cp.v_rel);
     let v_t = cp.v_rel - cp.n * v_n;
     *spring = after.spring;
-    let f_t = if cp.gap < 0.0 {
-        coulomb_capped(
+    let (normal, tangential) = if cp.gap < 0.0 {
+        // The explicit pass's spring forces, as it computed them.
+        let elastic = spring_scale * law.elastic.force(cp.gap);
+        let explicit = -(*spring * applied.k_t);
+        let total = coulomb_capped(
             spring,
-            -(*spring * applied.k_t) - v_t * applied.tangential,
+            explicit - v_t * applied.tangential,
             &Vec3::zeros(),
             applied.k_t,
             0.0,
             law.friction * parts.contact,
+        );
+        (
+            parts.contact - elastic + parts.lubrication,
+            total - explicit,
         )
     } else {
-        Vec3::zeros()
+        (parts.lubrication, Vec3::zeros())
     };
     PairForce {
-        force: cp.n * (parts.contact + parts.lubrication) + f_t,
-        n_cross_ft: cp.n.cross(&f_t),
+        force: cp.n * normal + tangential,
+        n_cross_ft: cp.n.cross(&tangential),
     }
 }

@@ -257,6 +257,13 @@ mod tests {
                 }
             }
         }
+        // The dashpot sweep: the sum is the springs' alone, the dashpots are never scaled.
+        for &k in &[0.0, 0.3, 0.9, 1.5, 4.0] {
+            let f = particle_factors(GuardMode::DashpotSweep, k, k);
+            assert_eq!(f.dashpot, 1.0);
+            assert!(f.spring * k <= l * (1.0 + 1e-12), "sweep k {k}");
+            assert_eq!(f.spring == 1.0, k <= l, "sweep k {k}");
+        }
         // Pair factors are the smaller of the two particles' (L / max for uniform).
         let (a, b) = (
             particle_factors(GuardMode::Uniform, 1.7, 0.2),

@@ -22,11 +22,13 @@
 //!    then the second half kick.
 //!
 //! Under the `dashpot_sweep` guard ([`DampingTreatment::Swept`]) passes 3-6
-//! apply gravity and the capillary forces only, pass 6 does not kick, and
+//! leave the dashpots out (springs, capillary forces and gravity only, no
+//! Coulomb cap), pass 6 does not kick, and
 //! 7. [`Engine::sweep_dashpots`] visits every interacting contact in a fixed
-//!    order of particle ids and applies the rest of its law, dashpots
-//!    unscaled (`physics::sweep`); then each particle's forces are summed in
-//!    pair order and it gets the second half kick.
+//!    order of particle ids and adds its dashpots, unscaled, with the clip
+//!    and the Coulomb cap on the total (`physics::sweep`); then each
+//!    particle's corrections are summed in pair order and it gets the
+//!    second half kick.
 //!
 //! No pass writes memory another thread reads in the same pass, and every sum
 //! runs in a fixed order over fixed chunks, so the result is bitwise
@@ -89,8 +91,8 @@ pub struct StepReport {
     /// Pairs whose coefficients the guard scaled this step.
     pub scaled: u64,
     /// Of those, the pairs whose springs it scaled (all of them under the
-    /// `uniform` guard; under `dashpots_first` only where the dashpots alone
-    /// could not keep the sum within the limit).
+    /// `uniform` and `dashpot_sweep` guards; under `dashpots_first` only
+    /// where the dashpots alone could not keep the sum within the limit).
     pub springs_scaled: u64,
     /// The smallest guard scale applied this step, spring or dashpot (1 when none).
     pub min_scale: f64,
@@ -280,10 +282,10 @@ pub struct Workspace {
     /// The sweep's predicted velocities v~, w~ (storage order).
     sweep_velocity: Vec<Vec3>,
     sweep_angular_velocity: Vec<Vec3>,
-    /// Per pair, its force from the dashpot sweep (active pairs; added to
-    /// the explicit capillary force in `pair_force`).
+    /// Per pair, the dashpot sweep's correction to its explicit force
+    /// (active pairs; added in `add_swept_forces_and_kick`).
     pair_swept: Vec<PairForce>,
-    /// Per particle, its facet contacts' forces and torques from the sweep.
+    /// Per particle, the sweep's corrections of its facet contacts (force, torque).
     wall_swept: Vec<[Vec3; 2]>,
 }
 
@@ -357,7 +359,8 @@ fn negated_if(v: Vec3, negate: bool) -> Vec3 {
 /// A-priori stability shares and the particles they put at risk.
 #[derive(Debug, Clone, Default)]
 struct GuardTables {
-    /// Stability share of one facet contact per class [kg].
+    /// Stability share of one facet contact per class [kg]. Under the
+    /// `dashpot_sweep` guard, this and the pair tables hold the springs' shares alone.
     wall_share: Vec<f64>,
     /// Its spring part per class [kg].
     wall_spring_share: Vec<f64>,
@@ -408,8 +411,9 @@ pub struct Engine {
     pub neighbours: NeighbourList,
     /// Gravitational acceleration [m/s^2]; (0, -g, 0) from the config.
     pub gravity: Vec3,
-    /// How dashpot coefficients enter the step; `Stable` unless a test wants
-    /// to show what the plain explicit update does.
+    /// How dashpot coefficients enter the step: `Swept` under the
+    /// `dashpot_sweep` guard, else `Stable`, unless a test wants to show what
+    /// the plain explicit update does (`Explicit`).
     pub damping_treatment: DampingTreatment,
     /// How the guard splits the stability budget (`time.guard`).
     pub guard_mode: GuardMode,
@@ -606,6 +610,15 @@ impl Engine {
             *clock = now;
             t
         };
+        // The guard's tables follow `guard_mode`, the forces `damping_treatment`.
+        debug_assert!(
+            self.damping_treatment == DampingTreatment::Explicit
+                || (self.damping_treatment == DampingTreatment::Swept)
+                    == (self.guard_mode == GuardMode::DashpotSweep),
+            "damping treatment {:?} with guard {:?}",
+            self.damping_treatment,
+            self.guard_mode
+        );
         state.step += 1;
         let moved_far = self.kick_drift_and_find_walls(state);
         report.times.kick_and_drift = lap(&mut clock);
@@ -920,7 +933,8 @@ impl Engine {
             .unzip();
         self.mark_at_risk(state);
         if self.damping_treatment == DampingTreatment::Swept {
-            self.work.sweep_order = SweepOrder::new(&pairs, &p.id);
+            // (`rebuild` above counted this build.)
+            self.work.sweep_order = SweepOrder::new(&pairs, &p.id, self.neighbours.builds);
         }
         state.contacts.pairs = pairs;
         state.contacts.history = history;
@@ -1263,10 +1277,10 @@ impl Engine {
             );
     }
 
-    /// The dashpot sweep (`physics::sweep`): each particle's predicted
-    /// velocity from pass 6's explicit forces, then the sweep over the
-    /// interacting contacts in its fixed order, which sets the swept
-    /// forces and the springs the Coulomb cap resets.
+    /// The dashpot sweep (`physics::sweep`) over the interacting contacts in
+    /// its fixed order, from the half-step velocities the explicit forces
+    /// were computed with: sets each contact's correction and the springs
+    /// the Coulomb cap resets.
     fn sweep_dashpots(&mut self, state: &mut State) {
         let (rot, wall_omega) = self.wall_frame(state);
         let State {
@@ -1277,15 +1291,15 @@ impl Engine {
         } = state;
         let n = p.len();
         let work = &mut self.work;
-        if work.sweep_order.particles.len() != n
-            || work.sweep_order.pairs.len() != contacts.pairs.len()
-        {
-            work.sweep_order = SweepOrder::new(&contacts.pairs, &p.id);
+        // (Made at builds; again here if the treatment was switched to
+        // `Swept` after the last one.)
+        let build = self.neighbours.builds;
+        if work.sweep_order.build != build || work.sweep_order.particles.len() != n {
+            work.sweep_order = SweepOrder::new(&contacts.pairs, &p.id, build);
         }
         if work.kick_factors.len() != n {
             fill_kick_factors(&mut work.kick_factors, p, self.params.dt);
         }
-        let half_kick = &work.kick_factors[..];
         work.sweep_velocity.resize(n, Vec3::zeros());
         work.sweep_angular_velocity.resize(n, Vec3::zeros());
         work.sweep_velocity
@@ -1294,10 +1308,9 @@ impl Engine {
             .zip(work.sweep_angular_velocity.par_iter_mut())
             .enumerate()
             .for_each(|(i, (v, w))| {
-                // v~ = v + dt F / m: both half kicks of this step's force.
-                let [over_m, over_inertia] = half_kick[i];
-                *v = p.velocity[i] + p.force[i] * (2.0 * over_m);
-                *w = p.angular_velocity[i] + p.torque[i] * (2.0 * over_inertia);
+                // The half-step velocities the explicit forces were computed with.
+                *v = p.velocity[i];
+                *w = p.angular_velocity[i];
             });
         work.pair_swept
             .resize(contacts.pairs.len(), PairForce::default());
@@ -1327,7 +1340,7 @@ impl Engine {
     }
 
     /// After the dashpot sweep: per particle, its explicit force (pass 6)
-    /// plus its facet contacts' swept forces plus its pairs' swept forces in
+    /// plus its facet contacts' corrections plus its pairs' corrections in
     /// pair order, and with `kick` the second half kick.
     fn add_swept_forces_and_kick(&mut self, state: &mut State, kick: bool) {
         let p = &mut state.particles;

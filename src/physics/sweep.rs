@@ -5,29 +5,31 @@
 //! more at any affordable dt, and a small particle has several such contacts,
 //! so an explicit update of their sum diverges unless the coefficients are
 //! scaled (the guard of `physics::damping`), which changes the law. Here the
-//! contacts act one after another within the step instead (a Gauss-Seidel
-//! form of the same explicit update):
+//! dashpots act one contact after another within the step instead (a
+//! Gauss-Seidel form of the same explicit update):
 //!
-//! 1. the explicit passes give each contact's trial spring rot(xi) + v_t dt
-//!    and overlap, but apply only gravity and the capillary forces, from
-//!    which each particle's velocity at the end of the step is predicted,
-//!    v~ = v + dt F / m (and the same for the spin);
+//! 1. the explicit passes compute every force but the dashpots: springs at
+//!    this step's overlap and trial spring rot(xi) + v_t dt (no Coulomb cap
+//!    yet, as the cap applies to spring plus dashpot), capillary forces,
+//!    gravity, all from the half-step velocities v as always;
 //! 2. this sweep visits every interacting contact once, in a fixed order
 //!    that depends on particle ids only (pairs by (lower id, higher id), then
-//!    each particle's facet contacts by particle id), and applies to the v~
-//!    it has reached the contact's whole remaining law
-//!    (`contact::swept_force`): springs, dashpots with their exact-decay
-//!    coefficients, unscaled, the clip at zero and the Coulomb cap on the
-//!    total. Without its springs, a visit turns the contact's relative
-//!    velocity u into a value between u and u exp(-c dt / m) (the closed
-//!    form of m du/dt = -c u for that contact alone) with equal and opposite
-//!    impulses: the dashpots never add energy, whatever c dt / m and however
-//!    many contacts a particle has. A contact alone gets exactly the explicit
-//!    update's force (its first visit sees the explicit update's velocity);
-//!    with several, each sees the impulses of those visited before it;
-//! 3. each visit's force is stored as the contact's; the last pass adds them
-//!    to the explicit forces in each particle's fixed pair order and kicks,
-//!    so the state's velocities are the sweep's v~ (to rounding).
+//!    each particle's facet contacts by particle id). It starts from the
+//!    same v and, at each visit, adds the contact's dashpots with their
+//!    exact-decay coefficients, unscaled, acting on the relative velocity
+//!    it has reached, then applies the law's clip at zero and Coulomb cap to
+//!    the contact's total force (`contact::swept_correction`), and moves the
+//!    two particles' velocities by the impulse of that correction. Alone, a
+//!    visit turns the contact's relative velocity u into u exp(-c dt / m)
+//!    (the closed form of m du/dt = -c u) with equal and opposite impulses:
+//!    the dashpots never add energy, whatever c dt / m and however many
+//!    contacts a particle has. The contact visited first, or alone, gets
+//!    exactly the explicit update's force; the others see the dashpot
+//!    impulses of the contacts visited before them. At rest every correction
+//!    is zero, so the springs alone carry static loads, as in the law;
+//! 3. the corrections are added to the explicit forces in each particle's
+//!    fixed pair order, and the second half kick follows, so the stored
+//!    forces are the contacts' total forces.
 //!
 //! The sweep is sequential, in one thread: a visit's result depends on the
 //! visits before it, and a fixed order is what makes the state the same bits
@@ -38,7 +40,7 @@
 //! hold the springs alone (`DampingTreatment::Swept`) and the guard scales a
 //! spring only where their own share exceeds the limit (reported as always).
 
-use super::contact::{swept_force, ContactModel, ContactPoint, PairForce};
+use super::contact::{swept_correction, ContactModel, ContactPoint, PairForce};
 use super::damping::GuardScale;
 use crate::geometry::FacetHit;
 use crate::model::state::{PairHistory, Particles, WallContacts, MAX_WALL_CONTACTS};
@@ -53,12 +55,14 @@ pub struct SweepOrder {
     pub pairs: Vec<u32>,
     /// Storage indices of the particles by id.
     pub particles: Vec<u32>,
+    /// The neighbour build (`NeighbourList::builds`) it was made for.
+    pub build: u64,
 }
 
 impl SweepOrder {
     /// The order for candidate `pairs` (storage indices) of particles with
-    /// ids `id`.
-    pub fn new(pairs: &[[u32; 2]], id: &[u32]) -> Self {
+    /// ids `id`, made at neighbour build number `build`.
+    pub fn new(pairs: &[[u32; 2]], id: &[u32], build: u64) -> Self {
         let key = |&[i, j]: &[u32; 2]| {
             let (a, b) = (id[i as usize], id[j as usize]);
             (a.min(b), a.max(b))
@@ -70,6 +74,7 @@ impl SweepOrder {
         SweepOrder {
             pairs: by_ids,
             particles,
+            build,
         }
     }
 }
@@ -84,16 +89,16 @@ pub struct SweepWalls<'a> {
     pub counts: &'a [u8],
 }
 
-/// What the sweep writes: the predicted velocities it moves, and the forces
-/// of pairs and facet contacts.
+/// What the sweep writes: the velocities it moves, and the corrections of
+/// pairs and facet contacts.
 pub struct SweepBuffers<'a> {
-    /// v~ and w~ of every particle (storage order), filled by the caller.
+    /// The velocities and spins the visits move (storage order), filled by
+    /// the caller with the half-step ones.
     pub velocity: &'a mut [Vec3],
     pub angular_velocity: &'a mut [Vec3],
-    /// Per pair, its force from the sweep, added to the explicit (capillary)
-    /// one (active pairs only).
+    /// Per pair, what to add to its explicit force (active pairs only).
     pub pair_swept: &'a mut [PairForce],
-    /// Per particle, the sum of its facet contacts' forces and torques.
+    /// Per particle, the sum of its facet contacts' corrections (force, torque).
     pub wall_swept: &'a mut [[Vec3; 2]],
 }
 
@@ -116,7 +121,7 @@ pub fn sweep(
 ) {
     let dt = model.dt;
     let (v, w) = (out.velocity, out.angular_velocity);
-    // The change of particle k's v~ and w~ over dt under a pair force: +f
+    // The change of particle k's velocity and spin over dt under a pair force: +f
     // on the pair's first particle, -f on its second (`sign`), and the torque
     // -r_k (n x f_t) on both (the contact point lies at -r_i n from i and at
     // +r_j n from j).
@@ -146,7 +151,7 @@ pub fn sweep(
         };
         let scale = factors[i].min(factors[j]).spring;
         let mut spring = Vec3::zeros();
-        let f = swept_force(
+        let f = swept_correction(
             &model.pairs[kind],
             wet,
             &cp,
@@ -183,7 +188,7 @@ pub fn sweep(
                 bridge: false,
             };
             let mut spring = Vec3::zeros();
-            let f = swept_force(law, None, &cp, after, dt, factors[i].spring, &mut spring);
+            let f = swept_correction(law, None, &cp, after, dt, factors[i].spring, &mut spring);
             walls[i].spring[slot] = spring;
             push(&mut v[i], &mut w[i], i, &f, 1.0);
             let c = &mut out.wall_swept[i];

@@ -128,6 +128,14 @@ impl PairRun {
         config.time.wet_dt = None;
         config.time.wet_guard = None;
         let params = resolve(&config)?;
+        if params.guard == crate::config::schema::GuardMode::DashpotSweep {
+            // The per-slot force columns come from `Engine::explain_pair`,
+            // which re-evaluates the explicit update.
+            return Err(ConfigError::new(
+                "time.guard",
+                "\"dashpot_sweep\" is not supported by a pair run (its slot columns are those of the explicit update); allowed: \"uniform\", \"dashpots_first\"",
+            ));
+        }
         let nc = params.n_classes();
         for (k, &c) in spec.classes.iter().enumerate() {
             if c as usize >= nc {
