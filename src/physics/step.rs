@@ -41,7 +41,7 @@ use super::contact::{
 };
 use super::damping::{self, DampingTreatment, GuardMode, GuardScale};
 use super::neighbours::{NeighbourList, SECOND};
-use super::sweep::{self, SweepBuffers, SweepOrder, SweepWalls};
+use super::sweep::{self, SweepOrder};
 use crate::config::Params;
 use crate::geometry::{DrumMesh, FacetHit, Feature, MAX_WALL_HITS};
 use crate::model::state::{permuted, PairHistory, Particles, WallContacts, MAX_WALL_CONTACTS};
@@ -279,14 +279,10 @@ pub struct Workspace {
     kick_factors: Vec<[f64; 2]>,
     /// The dashpot sweep's fixed order (made at builds; `dashpot_sweep` only).
     sweep_order: SweepOrder,
-    /// The sweep's predicted velocities v~, w~ (storage order).
+    /// The velocities and spins the sweep's visits move (storage order;
+    /// the half-step ones before it), read by the facet visits of pass 6.
     sweep_velocity: Vec<Vec3>,
     sweep_angular_velocity: Vec<Vec3>,
-    /// Per pair, the dashpot sweep's correction to its explicit force
-    /// (active pairs; added in `add_swept_forces_and_kick`).
-    pair_swept: Vec<PairForce>,
-    /// Per particle, the sweep's corrections of its facet contacts (force, torque).
-    wall_swept: Vec<[Vec3; 2]>,
 }
 
 /// Fills `out` with dt/(2 m) and dt/(2 I) of every particle
@@ -488,7 +484,11 @@ impl FacetContacts<'_> {
     /// Adds the forces and torques of `hits` (a particle of class `class`,
     /// radius `r`, velocity v and angular velocity w) to its `(force,
     /// torque)` sums, in hit order, and replaces `history` by the springs of
-    /// this step; returns their number. Not inlined: a minority of particles touch a facet, and
+    /// this step; returns their number. Under the dashpot sweep, `swept`
+    /// holds the particle's velocity and spin as the sweep left them, its
+    /// mass and moment of inertia: each contact is then visited after its
+    /// explicit evaluation (`sweep::visit_facet`) and its correction added.
+    /// Not inlined: a minority of particles touch a facet, and
     /// kept out of the particle loop it leaves that loop small.
     #[inline(never)]
     #[allow(clippy::too_many_arguments)]
@@ -501,6 +501,7 @@ impl FacetContacts<'_> {
         hits: &[FacetHit],
         history: &mut WallContacts,
         (force, torque): (&mut Vec3, &mut Vec3),
+        mut swept: Option<(&mut Vec3, &mut Vec3, f64, f64)>,
     ) -> u8 {
         let law = &self.laws[class as usize];
         let mut next = WallContacts::default();
@@ -518,11 +519,26 @@ impl FacetContacts<'_> {
                 bridge: false,
             };
             let res = evaluate(law, None, &cp, before, self.dt, scale, self.treatment);
-            *force += res.force.force;
-            *torque -= res.force.n_cross_ft * r;
+            let mut spring = res.spring;
+            let mut f = res.force;
+            if let Some((sv, sw, mass, inertia)) = swept.as_mut() {
+                let c = sweep::visit_facet(
+                    law,
+                    (n, -h.overlap, wall_velocity),
+                    (*mass, r, *inertia),
+                    scale.spring,
+                    self.dt,
+                    (&mut **sv, &mut **sw),
+                    &mut spring,
+                );
+                f.force += c.force;
+                f.n_cross_ft += c.n_cross_ft;
+            }
+            *force += f.force;
+            *torque -= f.n_cross_ft * r;
             let slot = next.len as usize;
             next.facet[slot] = h.facet;
-            next.spring[slot] = res.spring;
+            next.spring[slot] = spring;
             next.len += 1;
         }
         *history = next;
@@ -637,15 +653,11 @@ impl Engine {
         (report.min_scale, report.min_spring_scale) = (scaled.min_scale, scaled.min_spring_scale);
         report.times.rescale_and_commit = lap(&mut clock);
         if self.damping_treatment == DampingTreatment::Swept {
-            self.gather_walls_and_kick(state, false);
-            report.times.gather_and_kick = lap(&mut clock);
             self.sweep_dashpots(state);
-            self.add_swept_forces_and_kick(state, true);
             report.times.dashpot_sweep = lap(&mut clock);
-        } else {
-            self.gather_walls_and_kick(state, true);
-            report.times.gather_and_kick = lap(&mut clock);
         }
+        self.gather_walls_and_kick(state, true);
+        report.times.gather_and_kick = lap(&mut clock);
         report
     }
 
@@ -659,11 +671,10 @@ impl Engine {
         let _ = self.pair_forces(state);
         let exceeded = self.stability_sums(state);
         let _ = self.guard_and_commit(state, exceeded);
-        self.gather_walls_and_kick(state, false);
         if self.damping_treatment == DampingTreatment::Swept {
             self.sweep_dashpots(state);
-            self.add_swept_forces_and_kick(state, false);
         }
+        self.gather_walls_and_kick(state, false);
         state.contacts.history = history;
         state.walls = walls;
     }
@@ -1211,6 +1222,12 @@ impl Engine {
         let gravity = self.gravity;
         let half_kick = &work.kick_factors[..];
         let (radius, class, mass) = (&p.radius[..], &p.class[..], &p.mass[..]);
+        let inertia = &p.inertia[..];
+        // The sweep's velocities, which its facet visits read and move
+        // (sized always, so that the chunks zip; used only when swept).
+        let swept = self.damping_treatment == DampingTreatment::Swept;
+        work.sweep_velocity.resize(n, Vec3::zeros());
+        work.sweep_angular_velocity.resize(n, Vec3::zeros());
         let chunk = chunk_len(n);
         p.force
             .par_chunks_mut(chunk)
@@ -1219,14 +1236,17 @@ impl Engine {
             .zip(p.angular_velocity.par_chunks_mut(chunk))
             .zip(walls.par_chunks_mut(chunk))
             .zip(work.wall_history_count.par_chunks_mut(chunk))
+            .zip(work.sweep_velocity.par_chunks_mut(chunk))
+            .zip(work.sweep_angular_velocity.par_chunks_mut(chunk))
             .enumerate()
             .for_each(
-                |(c, (((((fs, ts), vs), ws), wall_hists), history_counts))| {
+                |(c, (((((((fs, ts), vs), ws), wall_hists), history_counts), svs), sws))| {
                     // This chunk's particles, every slice of the same length,
                     // so that the loop needs no bounds checks.
                     let (first, len) = (c * chunk, fs.len());
                     let range = first..first + len;
                     let (r, m) = (&radius[range.clone()], &mass[range.clone()]);
+                    let inertia = &inertia[range.clone()];
                     let (half_kick, class) = (&half_kick[range.clone()], &class[range.clone()]);
                     let (hits, hit_counts) =
                         (&wall_hits[range.clone()], &wall_hit_count[range.clone()]);
@@ -1255,6 +1275,11 @@ impl Engine {
                             } else {
                                 GuardScale::UNSCALED
                             };
+                            let sweep = if swept {
+                                Some((&mut svs[k], &mut sws[k], m[k], inertia[k]))
+                            } else {
+                                None
+                            };
                             history_counts[k] = facet_contacts.add(
                                 class[k],
                                 r[k],
@@ -1263,6 +1288,7 @@ impl Engine {
                                 &hits[k][..hit_count],
                                 &mut wall_hists[k],
                                 (&mut force, &mut torque),
+                                sweep,
                             );
                         }
                         fs[k] = force;
@@ -1282,108 +1308,32 @@ impl Engine {
     /// were computed with: sets each contact's correction and the springs
     /// the Coulomb cap resets.
     fn sweep_dashpots(&mut self, state: &mut State) {
-        let (rot, wall_omega) = self.wall_frame(state);
         let State {
             particles: p,
             contacts,
-            walls,
             ..
         } = state;
-        let n = p.len();
         let work = &mut self.work;
         // (Made at builds; again here if the treatment was switched to
         // `Swept` after the last one.)
         let build = self.neighbours.builds;
-        if work.sweep_order.build != build || work.sweep_order.particles.len() != n {
+        if work.sweep_order.build != build || work.sweep_order.pairs.len() != contacts.pairs.len() {
             work.sweep_order = SweepOrder::new(&contacts.pairs, &p.id, build);
         }
-        if work.kick_factors.len() != n {
-            fill_kick_factors(&mut work.kick_factors, p, self.params.dt);
-        }
-        work.sweep_velocity.resize(n, Vec3::zeros());
-        work.sweep_angular_velocity.resize(n, Vec3::zeros());
-        work.sweep_velocity
-            .par_iter_mut()
-            .with_min_len(MIN_TASK)
-            .zip(work.sweep_angular_velocity.par_iter_mut())
-            .enumerate()
-            .for_each(|(i, (v, w))| {
-                // The half-step velocities the explicit forces were computed with.
-                *v = p.velocity[i];
-                *w = p.angular_velocity[i];
-            });
-        work.pair_swept
-            .resize(contacts.pairs.len(), PairForce::default());
-        work.wall_swept.resize(n, [Vec3::zeros(); 2]);
-        sweep::sweep(
+        work.sweep_velocity.clone_from(&p.velocity);
+        work.sweep_angular_velocity.clone_from(&p.angular_velocity);
+        sweep::sweep_pairs(
             &self.model,
             p,
             &contacts.pairs,
             &work.pair_active,
             &mut contacts.history,
-            walls,
-            &SweepWalls {
-                rot,
-                wall_omega,
-                hits: &work.wall_hits,
-                counts: &work.wall_hit_count,
-            },
+            &mut work.pair_force,
             &work.guard_factor,
             &work.sweep_order,
-            SweepBuffers {
-                velocity: &mut work.sweep_velocity,
-                angular_velocity: &mut work.sweep_angular_velocity,
-                pair_swept: &mut work.pair_swept,
-                wall_swept: &mut work.wall_swept,
-            },
+            &mut work.sweep_velocity,
+            &mut work.sweep_angular_velocity,
         );
-    }
-
-    /// After the dashpot sweep: per particle, its explicit force (pass 6)
-    /// plus its facet contacts' corrections plus its pairs' corrections in
-    /// pair order, and with `kick` the second half kick.
-    fn add_swept_forces_and_kick(&mut self, state: &mut State, kick: bool) {
-        let p = &mut state.particles;
-        let n = p.len();
-        let index = &self.neighbours.index;
-        let work = &self.work;
-        let (swept, active) = (&work.pair_swept[..], &work.pair_active[..]);
-        let (walls, half_kick, radius) =
-            (&work.wall_swept[..], &work.kick_factors[..], &p.radius[..]);
-        let chunk = chunk_len(n);
-        p.force
-            .par_chunks_mut(chunk)
-            .zip(p.torque.par_chunks_mut(chunk))
-            .zip(p.velocity.par_chunks_mut(chunk))
-            .zip(p.angular_velocity.par_chunks_mut(chunk))
-            .enumerate()
-            .for_each(|(c, (((fs, ts), vs), ws))| {
-                let first = c * chunk;
-                for k in 0..fs.len() {
-                    let i = first + k;
-                    let [mut force, mut torque] = walls[i];
-                    force += fs[k];
-                    torque += ts[k];
-                    for &e in
-                        &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize]
-                    {
-                        let pair = (e & !SECOND) as usize;
-                        if !active[pair] {
-                            continue;
-                        }
-                        let pc = &swept[pair];
-                        force += negated_if(pc.force, e & SECOND != 0);
-                        torque -= pc.n_cross_ft * radius[i];
-                    }
-                    fs[k] = force;
-                    ts[k] = torque;
-                    if kick {
-                        let [over_m, over_inertia] = half_kick[i];
-                        vs[k] += force * over_m;
-                        ws[k] += torque * over_inertia;
-                    }
-                }
-            });
     }
 
     /// Elastic energy stored in normal and tangential springs of particle

@@ -27,8 +27,9 @@
 //!    exactly the explicit update's force; the others see the dashpot
 //!    impulses of the contacts visited before them. At rest every correction
 //!    is zero, so the springs alone carry static loads, as in the law;
-//! 3. the corrections are added to the explicit forces in each particle's
-//!    fixed pair order, and the second half kick follows, so the stored
+//! 3. each pair's correction is added to its explicit force; the gather then
+//!    sums each particle's pairs in its fixed pair order, visits its facet
+//!    contacts (which touch no other particle) and kicks, so the stored
 //!    forces are the contacts' total forces.
 //!
 //! The sweep is sequential, in one thread: a visit's result depends on the
@@ -40,21 +41,17 @@
 //! hold the springs alone (`DampingTreatment::Swept`) and the guard scales a
 //! spring only where their own share exceeds the limit (reported as always).
 
-use super::contact::{swept_correction, ContactModel, ContactPoint, PairForce};
+use super::contact::{swept_correction, ContactLaw, ContactModel, ContactPoint, PairForce};
 use super::damping::GuardScale;
-use crate::geometry::FacetHit;
-use crate::model::state::{PairHistory, Particles, WallContacts, MAX_WALL_CONTACTS};
+use crate::model::state::{PairHistory, Particles};
 use crate::model::Vec3;
-use nalgebra::Rotation3;
 
-/// The order of the sweep, made at every neighbour build: it depends on
-/// particle ids only, never on the storage order.
+/// The order of the sweep's pair visits, made at every neighbour build: it
+/// depends on particle ids only, never on the storage order.
 #[derive(Debug, Clone, Default)]
 pub struct SweepOrder {
     /// Candidate pair indices by (lower particle id, higher particle id).
     pub pairs: Vec<u32>,
-    /// Storage indices of the particles by id.
-    pub particles: Vec<u32>,
     /// The neighbour build (`NeighbourList::builds`) it was made for.
     pub build: u64,
 }
@@ -69,58 +66,37 @@ impl SweepOrder {
         };
         let mut by_ids: Vec<u32> = (0..pairs.len() as u32).collect();
         by_ids.sort_unstable_by_key(|&k| key(&pairs[k as usize]));
-        let mut particles: Vec<u32> = (0..id.len() as u32).collect();
-        particles.sort_unstable_by_key(|&i| id[i as usize]);
         SweepOrder {
             pairs: by_ids,
-            particles,
             build,
         }
     }
 }
 
-/// The drum's facets as the sweep needs them (lab frame of the step).
-pub struct SweepWalls<'a> {
-    pub rot: Rotation3<f64>,
-    /// The drum's angular velocity [rad/s].
-    pub wall_omega: f64,
-    /// Facet contacts of this step per particle (drum frame), `counts` valid.
-    pub hits: &'a [[FacetHit; MAX_WALL_CONTACTS]],
-    pub counts: &'a [u8],
-}
-
-/// What the sweep writes: the velocities it moves, and the corrections of
-/// pairs and facet contacts.
-pub struct SweepBuffers<'a> {
-    /// The velocities and spins the visits move (storage order), filled by
-    /// the caller with the half-step ones.
-    pub velocity: &'a mut [Vec3],
-    pub angular_velocity: &'a mut [Vec3],
-    /// Per pair, what to add to its explicit force (active pairs only).
-    pub pair_swept: &'a mut [PairForce],
-    /// Per particle, the sum of its facet contacts' corrections (force, torque).
-    pub wall_swept: &'a mut [[Vec3; 2]],
-}
-
-/// Step 2 of the module doc over every interacting pair and facet contact.
-/// `history` and `walls` hold the trial springs of this step from the
-/// explicit passes and get the springs after the Coulomb cap. `factors` are
-/// the guard's (only their spring part applies).
+/// Step 2 of the module doc over every interacting pair, in `order`. On
+/// entry `history` holds the trial springs of this step and `forces` the
+/// explicit forces (active pairs); on return the springs after the Coulomb
+/// cap and the pairs' total forces. `velocity` and `angular_velocity` hold
+/// the half-step velocities and are moved by every visit; the facet
+/// contacts' visits follow in the gather, per particle
+/// ([`visit_facet`]: a particle's facet contacts touch no other particle, so
+/// their order across particles changes nothing). `factors` are the guard's
+/// (only their spring part applies).
 #[allow(clippy::too_many_arguments)]
-pub fn sweep(
+pub fn sweep_pairs(
     model: &ContactModel,
     p: &Particles,
     pairs: &[[u32; 2]],
     active: &[bool],
     history: &mut [PairHistory],
-    walls: &mut [WallContacts],
-    facets: &SweepWalls,
+    forces: &mut [PairForce],
     factors: &[GuardScale],
     order: &SweepOrder,
-    out: SweepBuffers,
+    velocity: &mut [Vec3],
+    angular_velocity: &mut [Vec3],
 ) {
     let dt = model.dt;
-    let (v, w) = (out.velocity, out.angular_velocity);
+    let (v, w) = (velocity, angular_velocity);
     // The change of particle k's velocity and spin over dt under a pair force: +f
     // on the pair's first particle, -f on its second (`sign`), and the torque
     // -r_k (n x f_t) on both (the contact point lies at -r_i n from i and at
@@ -163,37 +139,39 @@ pub fn sweep(
         history[pair].spring = spring;
         push(&mut v[i], &mut w[i], i, &f, 1.0);
         push(&mut v[j], &mut w[j], j, &f, -1.0);
-        out.pair_swept[pair] = f;
+        let total = &mut forces[pair];
+        total.force += f.force;
+        total.n_cross_ft += f.n_cross_ft;
     }
-    for &i in &order.particles {
-        let i = i as usize;
-        let count = facets.counts[i] as usize;
-        out.wall_swept[i] = [Vec3::zeros(); 2];
-        if count == 0 {
-            continue;
-        }
-        let law = &model.walls[p.class[i] as usize];
-        let r = p.radius[i];
-        for (slot, h) in facets.hits[i][..count].iter().enumerate() {
-            let n = facets.rot * h.normal;
-            let point = facets.rot * h.point;
-            let wall_velocity = Vec3::new(-point.y, point.x, 0.0) * facets.wall_omega;
-            let cp = ContactPoint {
-                n,
-                gap: -h.overlap,
-                v_rel: v[i] - (w[i] * r).cross(&n) - wall_velocity,
-            };
-            let after = PairHistory {
-                spring: walls[i].spring[slot],
-                bridge: false,
-            };
-            let mut spring = Vec3::zeros();
-            let f = swept_correction(law, None, &cp, after, dt, factors[i].spring, &mut spring);
-            walls[i].spring[slot] = spring;
-            push(&mut v[i], &mut w[i], i, &f, 1.0);
-            let c = &mut out.wall_swept[i];
-            c[0] += f.force;
-            c[1] -= f.n_cross_ft * r;
-        }
-    }
+}
+
+/// The visit of one facet contact (after every pair's): its correction
+/// (`contact::swept_correction`, a wall of infinite mass moving at
+/// `wall_velocity`), the particle's velocity `v` and spin `w` moved by its
+/// impulse, and `spring` set from the trial spring to the spring after the
+/// cap. Returns the correction of the force on the particle.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn visit_facet(
+    law: &ContactLaw,
+    (n, gap, wall_velocity): (Vec3, f64, Vec3),
+    (mass, radius, inertia): (f64, f64, f64),
+    spring_scale: f64,
+    dt: f64,
+    (v, w): (&mut Vec3, &mut Vec3),
+    spring: &mut Vec3,
+) -> PairForce {
+    let cp = ContactPoint {
+        n,
+        gap,
+        v_rel: *v - (*w * radius).cross(&n) - wall_velocity,
+    };
+    let after = PairHistory {
+        spring: *spring,
+        bridge: false,
+    };
+    let f = swept_correction(law, None, &cp, after, dt, spring_scale, spring);
+    *v += f.force * (dt / mass);
+    *w -= f.n_cross_ft * (radius * dt / inertia);
+    f
 }
