@@ -1320,8 +1320,12 @@ impl Engine {
         if work.sweep_order.build != build || work.sweep_order.pairs.len() != contacts.pairs.len() {
             work.sweep_order = SweepOrder::new(&contacts.pairs, &p.id, build);
         }
-        work.sweep_velocity.clone_from(&p.velocity);
-        work.sweep_angular_velocity.clone_from(&p.angular_velocity);
+        let n = p.len();
+        work.sweep_velocity.resize(n, Vec3::zeros());
+        work.sweep_angular_velocity.resize(n, Vec3::zeros());
+        work.sweep_velocity.copy_from_slice(&p.velocity);
+        work.sweep_angular_velocity
+            .copy_from_slice(&p.angular_velocity);
         sweep::sweep_pairs(
             &self.model,
             p,
