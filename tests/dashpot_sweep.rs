@@ -1,13 +1,13 @@
 //! The dashpot sweep (`time.guard = "dashpot_sweep"`, `physics::sweep`):
 //! closed forms of one contact, stability where the explicit update diverges
-//! with no coefficient scaled, and the determinism contract.
+//! with no coefficient scaled, and the determinism contract (resuming under
+//! the sweep: `tests/resume.rs`).
 
 mod common;
 
 use drum::config::schema::GuardMode;
 use drum::config::{self, resolve, Params};
 use drum::model::hash::state_blake3;
-use drum::model::snapshot::Snapshot;
 use drum::model::state::PairHistory;
 use drum::model::{State, Vec3};
 use drum::observe::kinetic_energy;
@@ -224,30 +224,6 @@ fn the_sweep_gives_the_same_bits_on_any_thread_count_and_skin() {
         last.guard_scaled_fraction, last.guard_springs_scaled_fraction,
         "the sweep scales springs only: {last:?}"
     );
-}
-
-/// Continuing a swept run from a snapshot gives bitwise the uninterrupted run.
-#[test]
-fn a_swept_run_resumes_bitwise() {
-    let mut c = config::preset("quick").unwrap();
-    c.particles.count = 300;
-    c.time.guard = GuardMode::DashpotSweep;
-    let w = c.wetting.as_mut().unwrap();
-    w.after_rotations = 0.1;
-    w.seed_granule = 30;
-    w.free_wet = 50;
-    let params = resolve(&c).unwrap();
-    let mut sim = Simulation::new(params.clone(), c.seed).unwrap();
-    sim.settle(|_| {}).unwrap();
-    sim.spin_up();
-    sim.rotate(0.2, |_, _| Ok(()), |_| {}, |_| {}).unwrap();
-    sim.run_steps(777).unwrap();
-    let restored = Snapshot::from_state(&sim.state).to_state().unwrap();
-    let mut resumed = Simulation::from_state(params, restored, sim.seed);
-    for sim in [&mut sim, &mut resumed] {
-        sim.rotate(0.35, |_, _| Ok(()), |_| {}, |_| {}).unwrap();
-    }
-    assert_eq!(state_blake3(&sim.state), state_blake3(&resumed.state));
 }
 
 /// Two 10 um spheres stacked on a facet of the drum under gravity (along

@@ -2,15 +2,25 @@
 //! checkpoint stores) restores the same `state_blake3`, and continuing from it
 //! gives bitwise the state and granule events of the uninterrupted run.
 
+use drum::config::schema::GuardMode;
 use drum::config::{self, resolve};
 use drum::model::hash::state_blake3;
 use drum::model::snapshot::Snapshot;
 use drum::scenario::run::Simulation;
 
+/// Under the explicit update's guard (the default) and under the dashpot
+/// sweep, whose visits run in an order of particle ids.
 #[test]
 fn continuing_from_a_snapshot_is_bitwise_the_uninterrupted_run() {
+    for guard in [GuardMode::Uniform, GuardMode::DashpotSweep] {
+        snapshot_resume_is_bitwise(guard);
+    }
+}
+
+fn snapshot_resume_is_bitwise(guard: GuardMode) {
     let mut c = config::preset("quick").unwrap();
     c.particles.count = 300;
+    c.time.guard = guard;
     let w = c.wetting.as_mut().unwrap();
     w.after_rotations = 0.1;
     w.seed_granule = 30;
@@ -30,11 +40,15 @@ fn continuing_from_a_snapshot_is_bitwise_the_uninterrupted_run() {
     for sim in [&mut sim, &mut resumed] {
         sim.rotate(0.45, |_, _| Ok(()), |_| {}, |_| {}).unwrap();
     }
-    assert_eq!(state_blake3(&sim.state), state_blake3(&resumed.state));
-    assert_eq!(sim.events[events_before..], resumed.events[..]);
+    assert_eq!(
+        state_blake3(&sim.state),
+        state_blake3(&resumed.state),
+        "{guard:?}"
+    );
+    assert_eq!(sim.events[events_before..], resumed.events[..], "{guard:?}");
     assert!(
         !resumed.events.is_empty(),
-        "no granule events after the snapshot: the test lost its point"
+        "{guard:?}: no granule events after the snapshot: the test lost its point"
     );
 }
 

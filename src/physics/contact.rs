@@ -51,7 +51,7 @@ use super::laws::spring_dashpot::{
 };
 use super::laws::{Capillary, NormalLaw};
 use crate::config::resolve::{PairCoefficients, PairLaw};
-use crate::config::schema::CapillaryLaw;
+use crate::config::schema::{CapillaryLaw, GuardMode};
 use crate::config::Params;
 use crate::model::state::PairHistory;
 use crate::model::Vec3;
@@ -271,6 +271,17 @@ impl ContactLaw {
                 stability_share(c_n, gamma_t_eff, k_n, k_t, dt)
             }
             _ => f64::INFINITY,
+        }
+    }
+
+    /// [`Self::max_share`] as the stability sums count it under `guard`:
+    /// the springs' part alone under the dashpot sweep, which integrates the
+    /// dashpots without a budget ([`Self::max_spring_share`]).
+    pub fn max_guarded_share(&self, guard: GuardMode, extra_normal: f64, dt: f64) -> f64 {
+        if guard == GuardMode::DashpotSweep {
+            self.max_spring_share(dt)
+        } else {
+            self.max_share(extra_normal, dt)
         }
     }
 

@@ -5,7 +5,6 @@
 use super::contact::{ContactLaw, ContactModel};
 use super::damping::STABILITY_LIMIT;
 use crate::config::resolve::TimeScales;
-use crate::config::schema::GuardMode;
 use crate::config::Params;
 use serde::Serialize;
 
@@ -49,14 +48,7 @@ pub fn guard_bound(
 ) -> f64 {
     let nc = params.n_classes();
     let dt = params.dt;
-    let swept = params.guard == GuardMode::DashpotSweep;
-    let share = |law: &ContactLaw, extra: f64| {
-        if swept {
-            law.max_spring_share(dt)
-        } else {
-            law.max_share(extra, dt)
-        }
-    };
+    let share = |law: &ContactLaw, extra: f64| law.max_guarded_share(params.guard, extra, dt);
     let mut bound: f64 = 0.0;
     for a in 0..nc {
         let class = &params.classes[a];

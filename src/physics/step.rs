@@ -21,14 +21,15 @@
 //!    do not interact skipped, their force being zero) + its facet contacts,
 //!    then the second half kick.
 //!
-//! Under the `dashpot_sweep` guard ([`DampingTreatment::Swept`]) passes 3-6
-//! leave the dashpots out (springs, capillary forces and gravity only, no
-//! Coulomb cap), pass 6 does not kick, and
-//! 7. [`Engine::sweep_dashpots`] visits every interacting contact in a fixed
-//!    order of particle ids and adds its dashpots, unscaled, with the clip
-//!    and the Coulomb cap on the total (`physics::sweep`); then each
-//!    particle's corrections are summed in pair order and it gets the
-//!    second half kick.
+//! Under the `dashpot_sweep` guard ([`DampingTreatment::Swept`]) passes 3-5
+//! leave the dashpots out (springs and capillary forces from the half-step
+//! velocities, no Coulomb cap), and before pass 6
+//! 7. [`Engine::sweep_dashpots`] visits every interacting pair serially in a
+//!    fixed order of particle ids (lower id, then higher) and adds its
+//!    dashpots and lubrication, unscaled, with the clip and the Coulomb cap
+//!    on the total (`physics::sweep`), into the pair's own slot; pass 6 then
+//!    visits each particle's facet contacts the same way inside its gather
+//!    (they touch no other particle) before the second half kick.
 //!
 //! No pass writes memory another thread reads in the same pass, and every sum
 //! runs in a fixed order over fixed chunks, so the result is bitwise
@@ -558,15 +559,10 @@ impl Engine {
         );
         let neighbours = NeighbourList::new(half, cell, params.skin, model.reach());
         let dt = params.dt;
-        // Under the dashpot sweep the sums hold the springs alone.
+        // (Under the dashpot sweep the sums hold the springs alone.)
         let swept = params.guard == GuardMode::DashpotSweep;
-        let share_of = |l: &ContactLaw, lubrication: f64| {
-            if swept {
-                l.max_spring_share(dt)
-            } else {
-                l.max_share(lubrication, dt)
-            }
-        };
+        let share_of =
+            |l: &ContactLaw, lubrication: f64| l.max_guarded_share(params.guard, lubrication, dt);
         let pair_share_max: Vec<f64> = model.pairs.iter().map(|l| share_of(l, 0.0)).collect();
         let pair_share_max_wet = match &model.wet {
             Some(_) => model
