@@ -137,7 +137,13 @@ fn quick_validation_passes() {
         "{stdout}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(!stdout.contains("FAIL"), "{stdout}");
+    // Every check passes, but for those marked `known_failure`, which fail
+    // as expected.
+    let failing = stdout
+        .lines()
+        .filter(|l| l.contains("FAIL") && !l.trim_end().ends_with("known FAIL"))
+        .filter(|l| !l.contains("known to fail, counted as passed"));
+    assert_eq!(failing.count(), 0, "{stdout}");
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
@@ -189,6 +195,31 @@ fn a_wrong_reference_fails_the_case_and_the_command() {
     assert_eq!(out.status.code(), Some(1), "{stdout}");
     assert!(stdout.contains("FAIL"), "{stdout}");
     assert!(stdout.contains("3.738000e-6"), "{stdout}");
+}
+
+/// `known_failure` is a strict xfail: a marked check whose comparison fails
+/// passes the case (`known FAIL`, counted in the summary), and one whose
+/// comparison passes fails the case and the command (`unexpected pass`).
+#[test]
+fn a_known_failure_passes_while_it_fails_and_fails_once_it_passes() {
+    let dir = Scratch::new("validate", "known");
+    let check = |reference: f64| {
+        format!(
+            "{PULL_OFF}\n[[check]]\nquantity = \"rupture_gap_m\"\nreference_value = {reference:e}\ntolerance = 1e-9\nwhy = \"test\"\nknown_failure = \"a test of the marker\"\n"
+        )
+    };
+    // The rupture gap is 3.738e-6 m (eq. 6): 3.0e-6 fails the comparison.
+    let failing = write(&dir, "failing.toml", &check(3.0e-6));
+    let out = validate_case(&failing, &[]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}");
+    assert!(stdout.contains("known FAIL"), "{stdout}");
+    assert!(stdout.contains("1 check(s) known to fail"), "{stdout}");
+    let passing = write(&dir, "passing.toml", &check(3.738e-6));
+    let out = validate_case(&passing, &[]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    assert!(stdout.contains("FAIL (unexpected pass)"), "{stdout}");
 }
 
 /// The rupture checks' kind: the last bridged gap of a pull-off in 1e-9 m

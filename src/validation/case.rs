@@ -185,6 +185,12 @@ pub struct Check {
     /// Curve comparisons: undo eq. (9)'s regularisation before comparing.
     #[serde(default)]
     pub remove_asperity: bool,
+    /// A discrepancy this code is known to have (the open issue or the
+    /// document that says why): the comparison is expected to fail. The
+    /// check then passes while the comparison fails (reported `known FAIL`
+    /// with this reason) and fails when it passes (`FAIL (unexpected pass)`:
+    /// the cause was fixed, so the marker must go), as a strict xfail.
+    pub known_failure: Option<String>,
 }
 
 fn scalar() -> Compare {

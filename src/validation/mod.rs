@@ -34,6 +34,11 @@ pub struct CheckResult {
     pub upper: f64,
     /// How the tolerance was stated in the case (e.g. "1e-6 relative").
     pub tolerance_text: String,
+    /// ours - reference lies in [lower, upper].
+    pub within: bool,
+    /// The check's `known_failure`, if any.
+    pub known_failure: Option<String>,
+    /// The check's verdict: `within`, or for a known failure its negation.
     pub pass: bool,
     /// Reference file(s), the reason for the tolerance, and what was compared.
     pub detail: String,
@@ -384,7 +389,7 @@ fn check(
         }
         (kind, _) => return Err(format!("compare = {kind:?} does not fit this scenario")),
     };
-    let pass = case::within(ours, reference, bounds);
+    let within = case::within(ours, reference, bounds);
     // Symmetric: the half-width; one-sided: the width.
     let tolerance = if bounds.0 == -bounds.1 {
         bounds.1
@@ -401,7 +406,9 @@ fn check(
         lower: bounds.0,
         upper: bounds.1,
         tolerance_text,
-        pass,
+        within,
+        known_failure: c.known_failure.clone(),
+        pass: within != c.known_failure.is_some(),
         detail,
         why: c.why.clone(),
     })

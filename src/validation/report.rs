@@ -15,6 +15,9 @@ pub struct Report {
     pub seconds: f64,
     pub passed: usize,
     pub failed: usize,
+    /// Checks marked `known_failure` that fail as expected (they count as
+    /// passed).
+    pub known_failures: usize,
     pub cases: Vec<CaseOutcome>,
 }
 
@@ -27,6 +30,11 @@ impl Report {
         root: &Path,
     ) -> Report {
         let failed = cases.iter().filter(|c| !c.pass()).count();
+        let known_failures = cases
+            .iter()
+            .flat_map(|c| &c.checks)
+            .filter(|k| k.known_failure.is_some() && !k.within)
+            .count();
         Report {
             date_utc: utc_now(),
             commit: git_commit(root),
@@ -36,12 +44,21 @@ impl Report {
             seconds,
             passed: cases.len() - failed,
             failed,
+            known_failures,
             cases,
         }
     }
 
     pub fn all_pass(&self) -> bool {
         self.failed == 0
+    }
+
+    /// ", N checks known to fail" when there are any.
+    fn known_text(&self) -> String {
+        match self.known_failures {
+            0 => String::new(),
+            n => format!(" ({n} check(s) known to fail, counted as passed: `known FAIL`)"),
+        }
     }
 
     /// The table as aligned plain text, one line per check.
@@ -75,7 +92,7 @@ impl Report {
                     format!("{:.6e}", k.ours),
                     format!("{:.6e}", k.reference),
                     format!("{} ({})", k.range_text(), k.tolerance_text),
-                    if k.pass { "pass" } else { "FAIL" }.into(),
+                    k.verdict().into(),
                 ]);
             }
         }
@@ -100,17 +117,18 @@ impl Report {
             out.push('\n');
         }
         out.push_str(&format!(
-            "{} of {} cases passed in {:.1} s\n",
+            "{} of {} cases passed in {:.1} s{}\n",
             self.passed,
             self.passed + self.failed,
-            self.seconds
+            self.seconds,
+            self.known_text()
         ));
         out
     }
 
     pub fn markdown(&self) -> String {
         let mut md = format!(
-            "# drum validation report\n\n- date (UTC): {}\n- commit: {}\n- drum {}, {} threads{}\n- {} of {} cases passed in {:.0} s\n\n\
+            "# drum validation report\n\n- date (UTC): {}\n- commit: {}\n- drum {}, {} threads{}\n- {} of {} cases passed in {:.0} s{}\n\n\
              | case | tier | quantity | ours | reference | tolerance | result |\n|---|---|---|---|---|---|---|\n",
             self.date_utc,
             self.commit,
@@ -119,7 +137,8 @@ impl Report {
             if self.quick { ", quick cases only" } else { "" },
             self.passed,
             self.passed + self.failed,
-            self.seconds
+            self.seconds,
+            self.known_text()
         );
         for c in &self.cases {
             if let Some(e) = &c.error {
@@ -138,7 +157,10 @@ impl Report {
                     k.reference,
                     k.range_text(),
                     k.tolerance_text,
-                    if k.pass { "pass" } else { "**FAIL**" }
+                    match k.verdict() {
+                        v if k.pass => v.to_string(),
+                        v => format!("**{v}**"),
+                    }
                 ));
             }
         }
@@ -147,10 +169,14 @@ impl Report {
             md.push_str(&format!("### {} ({:.1} s)\n\n", c.case, c.seconds));
             for k in &c.checks {
                 md.push_str(&format!(
-                    "- **{}**: {}. {}\n",
+                    "- **{}**: {}. {}{}\n",
                     k.quantity,
                     k.detail.trim_start_matches("; "),
-                    k.why
+                    k.why,
+                    match &k.known_failure {
+                        Some(reason) => format!(" Known failure: {reason}"),
+                        None => String::new(),
+                    }
                 ));
             }
             md.push('\n');
@@ -177,6 +203,17 @@ impl Report {
 }
 
 impl CheckResult {
+    /// `pass` or `FAIL`; for a check marked `known_failure`, `known FAIL`
+    /// while it fails (a pass of the check) and `FAIL (unexpected pass)`.
+    pub fn verdict(&self) -> &'static str {
+        match (self.within, self.known_failure.is_some()) {
+            (true, false) => "pass",
+            (false, false) => "FAIL",
+            (false, true) => "known FAIL",
+            (true, true) => "FAIL (unexpected pass)",
+        }
+    }
+
     /// The allowed range of ours - reference: `±t` when symmetric, else `[lower, upper]`.
     pub fn range_text(&self) -> String {
         if self.lower == -self.upper {

@@ -138,14 +138,14 @@ def rk4_clipped(m, c, k, v0, dt, n_max):
     raise RuntimeError("contact did not end within n_max steps")
 
 
-def verlet(m, c, k, v0, dt, exact_decay):
+def verlet(m, c, k, v0, dt, exact_decay, gap0=GAP0):
     """Velocity-Verlet on the relative coordinate, gap g (overlap -g), approach speed v0
-    from g = GAP0; repulsive force max(0, -k g - c_applied u_half) with u_half the
+    from g = gap0; repulsive force max(0, -k g - c_applied u_half) with u_half the
     half-step velocity; c_applied = c, or drum's exact-decay c_eff. Runs until, after the
-    contact, g > GAP0 again. Returns (e, t_c): e = -u_last/u_first, t_c between the
+    contact, g > gap0 again. Returns (e, t_c): e = -u_last/u_first, t_c between the
     linearly interpolated crossings of g = 0 (as src/validation/measure.rs)."""
     ca = m * -math.expm1(-c * dt / m) / dt if exact_decay else c
-    g, u, a, n = GAP0, -v0, 0.0, 0
+    g, u, a, n = gap0, -v0, 0.0, 0
     t_in = t_out = None
     touched = False
     while True:
@@ -162,7 +162,7 @@ def verlet(m, c, k, v0, dt, exact_decay):
             t_out = t0 + (t1 - t0) * g / (g - g_new)
         touched |= g_new < 0.0
         g = g_new
-        if touched and g > GAP0:
+        if touched and g > gap0:
             return -u / -v0, t_out - t_in
 
 
