@@ -2,7 +2,8 @@
 //! script that made it and that script is in the repository; every case file
 //! parses and its references exist; the convergence case judges the `paper`
 //! preset's own dt; `drum validate --quick` passes; a case
-//! whose reference is wrong fails; one-sided tolerances judge a value one
+//! whose reference is wrong fails; a check marked `known_failure` passes
+//! only while it fails; one-sided tolerances judge a value one
 //! step past or one step short of its range as failing; `drum pair` writes
 //! its series and refuses bad input cleanly.
 
@@ -220,6 +221,7 @@ fn a_known_failure_passes_while_it_fails_and_fails_once_it_passes() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(1), "{stdout}");
     assert!(stdout.contains("FAIL (unexpected pass)"), "{stdout}");
+    assert!(!stdout.contains("known to fail"), "{stdout}");
 }
 
 /// The rupture checks' kind: the last bridged gap of a pull-off in 1e-9 m

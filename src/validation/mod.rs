@@ -38,7 +38,8 @@ pub struct CheckResult {
     pub within: bool,
     /// The check's `known_failure`, if any.
     pub known_failure: Option<String>,
-    /// The check's verdict: `within`, or for a known failure its negation.
+    /// The check's verdict: `within`, or for a known failure its negation
+    /// (and a finite `ours`).
     pub pass: bool,
     /// Reference file(s), the reason for the tolerance, and what was compared.
     pub detail: String,
@@ -408,7 +409,13 @@ fn check(
         tolerance_text,
         within,
         known_failure: c.known_failure.clone(),
-        pass: within != c.known_failure.is_some(),
+        // A known failure is a measured value outside the range, never a
+        // measurement that failed (non-finite).
+        pass: if c.known_failure.is_some() {
+            !within && ours.is_finite()
+        } else {
+            within
+        },
         detail,
         why: c.why.clone(),
     })

@@ -33,7 +33,7 @@ impl Report {
         let known_failures = cases
             .iter()
             .flat_map(|c| &c.checks)
-            .filter(|k| k.known_failure.is_some() && !k.within)
+            .filter(|k| k.known_failure.is_some() && k.pass)
             .count();
         Report {
             date_utc: utc_now(),
@@ -53,7 +53,8 @@ impl Report {
         self.failed == 0
     }
 
-    /// ", N checks known to fail" when there are any.
+    /// " (N check(s) known to fail, counted as passed: `known FAIL`)" when
+    /// there are any, else nothing.
     fn known_text(&self) -> String {
         match self.known_failures {
             0 => String::new(),
@@ -209,7 +210,8 @@ impl CheckResult {
         match (self.within, self.known_failure.is_some()) {
             (true, false) => "pass",
             (false, false) => "FAIL",
-            (false, true) => "known FAIL",
+            (false, true) if self.pass => "known FAIL",
+            (false, true) => "FAIL (not measured)",
             (true, true) => "FAIL (unexpected pass)",
         }
     }

@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """Head-on collisions of the `paper` preset's smallest pairs (Vo et al. 2019, Table 1):
 the clipped linear spring-dashpot law resolved in time (closed form, checked against
-RK4) against drum's scheme at the time steps the convergence study uses.
+RK4) against drum's bare scheme (no stability guard) at the convergence study's time
+steps and at t_c/80.
 
 Table 1's contacts: k_n = 100 N/m and a constant pair damping gamma_n = 5e-5 N s/m
 (`contact.damping = "constant"`), spheres of d = 10 and 50 um (d_min and alpha = 5),
@@ -17,7 +18,9 @@ the speed).
 Writes validation/reference/analytic/collision_paper_{equal,ratio5}_scalars.csv:
 `restitution` and `contact_time_s` of the law, and per dt `restitution_verlet_exact_decay_<tag>`
 and `contact_time_verlet_exact_decay_<tag>_s`, tag in dt_1e-7, dt_5e-8, dt_2.5e-8,
-tc20, tc40, tc80.
+tc20, tc40, tc80. These are the scheme without the stability guard: drum agrees with
+them wherever its guard does not act on a lone pair (2.5e-8 s and finer); at 1e-7 s
+the guard scales the pair and drum's e differs (docs/model.md 3.1).
 Run from the repository root:  /usr/bin/python3 validation/analytic/paper_collision.py
 """
 import math
@@ -74,10 +77,11 @@ def main():
                   ("verlet_gap0_m", "%.12e" % GAP0), ("tc_paper_s", "%.16e" % TC_PAPER),
                   ("rk4_dt_s", "%.12e" % dt_rk4), ("rk4_rtol", "%g" % RTOL)]
         write_csv(SCRIPT, "collision_paper_%s_scalars.csv" % case,
-                  "Head-on collision of the paper preset's pair (%s radii %.0e and %.0e m), "
+                  "Head-on collision of the paper preset's pair (%s radii %.3g and %.3g m), "
                   "linear spring-dashpot (Table 1: k_n = 100 N/m, gamma_n = 5e-5 N s/m) clipped "
                   ">= 0: the law's restitution and contact time, and drum's scheme (velocity-"
-                  "Verlet, half-step dashpot, exact-decay coefficient) at the study's dts"
+                  "Verlet, half-step dashpot, exact-decay coefficient, no stability guard) at "
+                  "the study's dts and t_c/80"
                   % (case, r1, r2), params, "quantity,value", rows)
 
 
