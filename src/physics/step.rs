@@ -60,8 +60,8 @@ pub struct PhaseTimes {
     pub walls_and_sums: f64,
     pub rescale_and_commit: f64,
     pub gather_and_kick: f64,
-    /// The dashpot sweep and the pass that adds its forces and kicks
-    /// (`dashpot_sweep` guard only; `gather_and_kick` then holds the gather alone).
+    /// The dashpot sweep's pair visits (`dashpot_sweep` guard only; its
+    /// facet visits are timed in `gather_and_kick`, where they happen).
     pub dashpot_sweep: f64,
 }
 
@@ -278,7 +278,8 @@ pub struct Workspace {
     /// the particle count changes; empty after `invalidate_neighbours`. The
     /// engine's dt is fixed (a change of dt builds a new engine).
     kick_factors: Vec<[f64; 2]>,
-    /// The dashpot sweep's fixed order (made at builds; `dashpot_sweep` only).
+    /// The dashpot sweep's fixed order (made at the first sweep after each
+    /// build; `dashpot_sweep` only).
     sweep_order: SweepOrder,
     /// The velocities and spins the sweep's visits move (storage order;
     /// the half-step ones before it), read by the facet visits of pass 6.
@@ -939,10 +940,6 @@ impl Engine {
             })
             .unzip();
         self.mark_at_risk(state);
-        if self.damping_treatment == DampingTreatment::Swept {
-            // (`rebuild` above counted this build.)
-            self.work.sweep_order = SweepOrder::new(&pairs, &p.id, self.neighbours.builds);
-        }
         state.contacts.pairs = pairs;
         state.contacts.history = history;
         self.work.wall_history_count = state.walls.iter().map(|w| w.len).collect();
@@ -1310,8 +1307,7 @@ impl Engine {
             ..
         } = state;
         let work = &mut self.work;
-        // (Made at builds; again here if the treatment was switched to
-        // `Swept` after the last one.)
+        // Made once per neighbour build, at its first sweep.
         let build = self.neighbours.builds;
         if work.sweep_order.build != build || work.sweep_order.pairs.len() != contacts.pairs.len() {
             work.sweep_order = SweepOrder::new(&contacts.pairs, &p.id, build);
