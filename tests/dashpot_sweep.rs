@@ -16,13 +16,14 @@ use drum::physics::{DampingTreatment, Engine};
 use drum::scenario::custom::{build, Placed};
 use drum::scenario::run::Simulation;
 
-/// The `paper` preset (d_min = 10 um) at its wet dt, t_c/20, with `guard`,
+/// The `paper` preset (d_min = 10 um) at t_c/20 (the convergence study's
+/// finest dt, 1.50362e-8 s; the preset's wet dt is 2.5e-8 s), with `guard`,
 /// `viscosity` [Pa s] and a negligible surface tension (so that no capillary
 /// energy enters the energy balance).
 fn paper_at_tc20(guard: GuardMode, viscosity: f64) -> Params {
     let mut c = config::preset("paper").unwrap();
     c.particles.count = 500;
-    c.time.dt = c.time.wet_dt;
+    c.time.dt = Some(1.50362e-8);
     c.time.wet_dt = None;
     c.time.wet_guard = None;
     c.time.guard = guard;
@@ -319,4 +320,87 @@ fn a_pair_run_refuses_the_sweep_with_the_key_and_allowed_values() {
         "{err}"
     );
     assert!(!err.contains('\n'), "one line: {err}");
+}
+
+/// The reference value `quantity` of a validation scalars file (`quantity,value` rows).
+fn reference_scalar(file: &str, quantity: &str) -> f64 {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
+    let text = std::fs::read_to_string(&path).unwrap();
+    text.lines()
+        .find_map(|l| l.strip_prefix(&format!("{quantity},")))
+        .unwrap_or_else(|| panic!("{}: no {quantity}", path.display()))
+        .parse()
+        .unwrap()
+}
+
+/// A lone head-on collision of the paper preset's small pairs (10-10 and
+/// 10-50 um, 0.02 m/s, no gravity) at the preset's wet dt under its wet
+/// guard, the dashpot sweep: the restitution is what drum's explicit scheme
+/// gives at that dt with nothing scaled (`validation/analytic/paper_collision.py`'s
+/// emulation), to 1e-8 relative, the rounding of the same operations in two
+/// orders. For one contact a visit is the explicit exact-decay dashpot, so
+/// the sweep changes no lone pair's physics; and that physics is not the
+/// law's: e = 0.059 for 10-10 (law 0.030) and 0.073 for 10-50 (law 0.054)
+/// from mid-step, 0.059 and 0.073 averaged over start phases (docs/model.md
+/// 3.1). The start gap is 1e-7 m plus half a step's approach: from 1e-7 m
+/// the contact would begin exactly at a step's end, where rounding picks the
+/// step.
+#[test]
+fn a_lone_pair_rebounds_under_the_sweep_as_the_explicit_scheme_does() {
+    let preset = config::preset("paper").unwrap();
+    let dt = preset.time.wet_dt.unwrap();
+    assert_eq!(
+        dt, 2.5e-8,
+        "the reference rows are the emulation at 2.5e-8 s"
+    );
+    assert_eq!(preset.time.wet_guard, Some(GuardMode::DashpotSweep));
+    let (speed, gap) = (0.02, 1e-7 + 0.5 * 0.02 * dt);
+    for (classes, file) in [
+        (
+            [0u8, 0u8],
+            "validation/reference/analytic/collision_paper_equal_scalars.csv",
+        ),
+        (
+            [0, 2],
+            "validation/reference/analytic/collision_paper_ratio5_scalars.csv",
+        ),
+    ] {
+        let mut c = preset.clone();
+        c.particles.count = 500;
+        c.time.dt = Some(dt);
+        c.time.wet_dt = None;
+        c.time.wet_guard = None;
+        c.time.guard = GuardMode::DashpotSweep;
+        let params = resolve(&c).unwrap();
+        let (mut engine, mut state) =
+            drum::scenario::custom::facing_pair(params, classes, gap, 0.5 * speed);
+        // (gap, relative normal velocity) of sphere 2 against sphere 1.
+        let normal = |s: &State| {
+            let p = &s.particles;
+            let (a, b) = if p.id[0] == 0 { (0, 1) } else { (1, 0) };
+            let d = p.position[b] - p.position[a];
+            let n = d / d.norm();
+            (
+                d.norm() - p.radius[a] - p.radius[b],
+                n.dot(&(p.velocity[b] - p.velocity[a])),
+            )
+        };
+        let before = normal(&state).1;
+        let mut touched = false;
+        let mut e = f64::NAN;
+        for _ in 0..100_000 {
+            engine.step(&mut state);
+            let (g, v) = normal(&state);
+            touched |= g < 0.0;
+            if touched && g > gap {
+                e = -v / before;
+                break;
+            }
+        }
+        let emulated = reference_scalar(file, "restitution_verlet_exact_decay_dt_2.5e-8_midstep");
+        assert!(
+            (e / emulated - 1.0).abs() < 1e-8,
+            "{classes:?}: swept e {e}, emulated {emulated}"
+        );
+    }
 }

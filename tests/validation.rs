@@ -88,12 +88,15 @@ fn every_case_parses_and_its_references_exist() {
     assert_eq!(tiers.len(), 4, "tiers present: {tiers:?}");
 }
 
-/// The convergence case checks the claim that matters: that the `paper`
-/// preset's own dt is converged. When the preset's dt changes, so must the
-/// claim (and the case then judges the new dt).
+/// The convergence case of the presets' wet flow checks the claim that
+/// matters: that the `paper` preset's own wet dt, under its own wet guard, is
+/// converged. When the preset's dt or guard changes, so must the case (and it
+/// then judges the new ones). `paper_dt.toml` judges the earlier presets'
+/// `dashpots_first` at t_c/20 and keeps its claim.
 #[test]
 fn the_convergence_case_claims_the_paper_presets_dt() {
-    let case = Case::read(&root().join("validation/cases/convergence/paper_dt.toml")).unwrap();
+    let case =
+        Case::read(&root().join("validation/cases/convergence/paper_dt_sweep.toml")).unwrap();
     let spec = case.dt_convergence.as_ref().unwrap();
     let time = drum::config::preset("paper").unwrap().time;
     // The claim is about the wet flow: the preset's wet dt where it has one.

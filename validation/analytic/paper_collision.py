@@ -19,8 +19,15 @@ Writes validation/reference/analytic/collision_paper_{equal,ratio5}_scalars.csv:
 `restitution` and `contact_time_s` of the law, and per dt `restitution_verlet_exact_decay_<tag>`
 and `contact_time_verlet_exact_decay_<tag>_s`, tag in dt_1e-7, dt_5e-8, dt_2.5e-8,
 tc20, tc40, tc80. These are the scheme without the stability guard: drum agrees with
-them wherever its guard does not act on a lone pair (2.5e-8 s and finer); at 1e-7 s
-the guard scales the pair and drum's e differs (docs/model.md 3.1).
+them wherever its guard does not act on a lone pair (t_c/20 and finer; at 2.5e-8 s
+`dashpots_first` scales the 10-50 pair's dashpot, and at 1e-7 s every pair's, and
+drum's e differs: docs/model.md 3.1). From 1e-7 m at 2.5e-8 s the contact begins
+exactly at a step's end (200 steps of 5e-10 m), so rounding decides on which step it
+begins; the `paper` presets' wet dt 2.5e-8 s therefore also has rows from a start
+gap half a step longer (`..._dt_2.5e-8_midstep`, which tests/dashpot_sweep.rs checks
+drum's dashpot sweep against) and the mean over 16 start phases spread evenly over
+one step (`..._dt_2.5e-8_phase_mean`; min and max too), the e a bed of such pairs
+sees.
 Run from the repository root:  /usr/bin/python3 validation/analytic/paper_collision.py
 """
 import math
@@ -45,6 +52,9 @@ TC_PAPER = 3.0072408225959293e-7
 # for N = 20.
 DTS = [("dt_1e-7", 1e-7), ("dt_5e-8", 5e-8), ("dt_2.5e-8", 2.5e-8)] + [
     ("tc%d" % n, float("%.6e" % (TC_PAPER / n))) for n in (20, 40, 80)]
+# The `paper` presets' time.wet_dt, and the number of start phases averaged there.
+WET_DT = 2.5e-8
+PHASES = 16
 CASES = {"equal": (5e-6, 5e-6), "ratio5": (5e-6, 25e-6)}
 RTOL = 1e-6
 
@@ -71,17 +81,34 @@ def main():
                   % (dt, TC_PAPER / dt, tag, e_v, 100 * (e_v / cf["e"] - 1), tc_v))
             rows += [("restitution_verlet_exact_decay_%s" % tag, e_v),
                      ("contact_time_verlet_exact_decay_%s_s" % tag, tc_v)]
+        # The presets' wet dt, away from a contact that begins at a step's end.
+        dt, advance = WET_DT, V0 * WET_DT
+        e_mid, tc_mid = verlet(m, GAMMA, K, V0, dt, True, GAP0 + 0.5 * advance)
+        phases = [verlet(m, GAMMA, K, V0, dt, True, GAP0 + (k + 0.5) / PHASES * advance)
+                  for k in range(PHASES)]
+        es = [e for e, _ in phases]
+        e_mean = sum(es) / PHASES
+        print("       dt=%.4e s from mid-step: e=%.6f (%+.1f %%); over %d start phases "
+              "e=%.6f (%+.1f %%), %.6f to %.6f"
+              % (dt, e_mid, 100 * (e_mid / cf["e"] - 1), PHASES, e_mean,
+                 100 * (e_mean / cf["e"] - 1), min(es), max(es)))
+        rows += [("restitution_verlet_exact_decay_dt_2.5e-8_midstep", e_mid),
+                 ("contact_time_verlet_exact_decay_dt_2.5e-8_midstep_s", tc_mid),
+                 ("restitution_verlet_exact_decay_dt_2.5e-8_phase_mean", e_mean),
+                 ("restitution_verlet_exact_decay_dt_2.5e-8_phase_min", min(es)),
+                 ("restitution_verlet_exact_decay_dt_2.5e-8_phase_max", max(es))]
         params = [("R1_m", "%.12e" % r1), ("R2_m", "%.12e" % r2),
                   ("density_kg_per_m3", "%.12e" % RHO), ("k_N_per_m", "%.12e" % K),
                   ("gamma_n_Ns_per_m", "%.12e" % GAMMA), ("v0_m_per_s", "%.12e" % V0),
                   ("verlet_gap0_m", "%.12e" % GAP0), ("tc_paper_s", "%.16e" % TC_PAPER),
+                  ("wet_dt_s", "%.12e" % WET_DT), ("start_phases", "%d" % PHASES),
                   ("rk4_dt_s", "%.12e" % dt_rk4), ("rk4_rtol", "%g" % RTOL)]
         write_csv(SCRIPT, "collision_paper_%s_scalars.csv" % case,
                   "Head-on collision of the paper preset's pair (%s radii %.3g and %.3g m), "
                   "linear spring-dashpot (Table 1: k_n = 100 N/m, gamma_n = 5e-5 N s/m) clipped "
                   ">= 0: the law's restitution and contact time, and drum's scheme (velocity-"
                   "Verlet, half-step dashpot, exact-decay coefficient, no stability guard) at "
-                  "the study's dts and t_c/80"
+                  "the study's dts and t_c/80, and at the presets' wet dt from other start gaps"
                   % (case, r1, r2), params, "quantity,value", rows)
 
 
