@@ -1,0 +1,43 @@
+#!/bin/bash
+# Per-particle throughput of the 100,000-particle bench drum (benches/bench-100k.toml,
+# the bench bed scaled up by 2.71) against the 5000-particle one (the `bench-liggghts`
+# preset), at the same flow stage: each is poured, settled, spun up and turned
+# WARM_ROTATIONS untimed by `drum bench`, then timed. Prints each bench's result lines,
+# then per thread count the ratio (particle-steps/s of 100,000) / (that of 5000) and
+# each drum's peak memory per particle. Issue #13 asks for a ratio of at least 0.8.
+#
+#   benches/scaling.sh [WARM_ROTATIONS] [OUT_DIR]
+#
+# WARM_ROTATIONS default 0.1 (the spin-up flow of the 2026-12-15 figures); OUT_DIR
+# (default a new temporary directory) receives small-*.json, large-*.json and the logs.
+# Environment: DRUM (default target/release/drum), THREADS (default "1,2"),
+# STEPS_SMALL (default 10000), STEPS_LARGE (default 1000). The untimed pour of 100,000
+# particles dominates the cost (about 35 minutes of one core in 2026-12). Run it on an
+# otherwise idle machine.
+set -euo pipefail
+here=$(cd "$(dirname "$0")" && pwd)
+WARM=${1:-0.1}
+OUT=${2:-$(mktemp -d)}
+DRUM=${DRUM:-$here/../target/release/drum}
+THREADS=${THREADS:-1,2}
+mkdir -p "$OUT"
+echo "# scaling: $(date -u +%FT%TZ), $(nproc) cores, drum $("$DRUM" --version), commit $(git -C "$here" rev-parse --short HEAD 2>/dev/null || echo '?'), warm $WARM rotations, out $OUT"
+"$DRUM" bench --preset bench-liggghts --warm-rotations "$WARM" --threads "$THREADS" \
+  --steps "${STEPS_SMALL:-10000}" --json "$OUT/small.json" | tee "$OUT/small.log" | grep -E '^threads=|phases|memory'
+"$DRUM" bench --config "$here/bench-100k.toml" --warm-rotations "$WARM" --threads "$THREADS" \
+  --steps "${STEPS_LARGE:-1000}" --json "$OUT/large.json" | tee "$OUT/large.log" | grep -E '^threads=|phases|memory'
+python3 - "$OUT" <<'PY'
+import json, sys
+out = sys.argv[1]
+docs = {name: json.load(open(f"{out}/{name}.json")) for name in ("small", "large")}
+def speeds(name):
+    return {r["threads"]: r["particle_steps_per_s"] for r in docs[name]["results"]}
+def memory(name):
+    d = docs[name]
+    return d["peak_resident_bytes"] / d["particles"] if d["peak_resident_bytes"] else None
+small, large = speeds("small"), speeds("large")
+for t in sorted(small):
+    if t in large:
+        print(f"threads={t}: 5000 {small[t]:.3e}, 100000 {large[t]:.3e} particle-steps/s, ratio {large[t] / small[t]:.3f}")
+print(f"peak resident memory per particle (whole process): 5000 {memory('small'):.0f} B, 100000 {memory('large'):.0f} B")
+PY
