@@ -9,7 +9,8 @@
 #   benches/scaling.sh [WARM_ROTATIONS] [OUT_DIR]
 #
 # WARM_ROTATIONS default 0.1 (the spin-up flow of the 2026-12-15 figures); OUT_DIR
-# (default a new temporary directory) receives small-*.json, large-*.json and the logs.
+# (default a new temporary directory) receives small.json, large.json (`drum bench --json`)
+# and small.log, large.log.
 # Environment: DRUM (default target/release/drum), THREADS (default "1,2"),
 # STEPS_SMALL (default 10000), STEPS_LARGE (default 1000). The untimed pour of 100,000
 # particles dominates the cost (about 35 minutes of one core in 2026-12). Run it on an
@@ -34,7 +35,7 @@ def speeds(name):
     return {r["threads"]: r["particle_steps_per_s"] for r in docs[name]["results"]}
 def memory(name):
     d = docs[name]
-    return d["peak_resident_bytes"] / d["particles"] if d["peak_resident_bytes"] else None
+    return d["peak_resident_bytes"] / d["particles"] if d["peak_resident_bytes"] else float("nan")
 small, large = speeds("small"), speeds("large")
 for t in sorted(small):
     if t in large:

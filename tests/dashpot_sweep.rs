@@ -15,15 +15,22 @@ use drum::physics::contact::{swept_correction, ContactPoint};
 use drum::physics::{DampingTreatment, Engine};
 use drum::scenario::custom::{build, Placed};
 use drum::scenario::run::Simulation;
+use drum::validation::reference::Table;
+use std::path::Path;
 
 /// The `paper` preset (d_min = 10 um) at t_c/20 (the convergence study's
 /// finest dt, 1.50362e-8 s; the preset's wet dt is 2.5e-8 s), with `guard`,
 /// `viscosity` [Pa s] and a negligible surface tension (so that no capillary
 /// energy enters the energy balance).
 fn paper_at_tc20(guard: GuardMode, viscosity: f64) -> Params {
+    paper_at(1.50362e-8, guard, viscosity)
+}
+
+/// [`paper_at_tc20`] at time step `dt` [s] throughout (no wet phase).
+fn paper_at(dt: f64, guard: GuardMode, viscosity: f64) -> Params {
     let mut c = config::preset("paper").unwrap();
     c.particles.count = 500;
-    c.time.dt = Some(1.50362e-8);
+    c.time.dt = Some(dt);
     c.time.wet_dt = None;
     c.time.wet_guard = None;
     c.time.guard = guard;
@@ -322,17 +329,6 @@ fn a_pair_run_refuses_the_sweep_with_the_key_and_allowed_values() {
     assert!(!err.contains('\n'), "one line: {err}");
 }
 
-/// The reference value `quantity` of a validation scalars file (`quantity,value` rows).
-fn reference_scalar(file: &str, quantity: &str) -> f64 {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
-    let text = std::fs::read_to_string(&path).unwrap();
-    text.lines()
-        .find_map(|l| l.strip_prefix(&format!("{quantity},")))
-        .unwrap_or_else(|| panic!("{}: no {quantity}", path.display()))
-        .parse()
-        .unwrap()
-}
-
 /// A lone head-on collision of the paper preset's small pairs (10-10 and
 /// 10-50 um, 0.02 m/s, no gravity) at the preset's wet dt under its wet
 /// guard, the dashpot sweep: the restitution is what drum's explicit scheme
@@ -365,13 +361,8 @@ fn a_lone_pair_rebounds_under_the_sweep_as_the_explicit_scheme_does() {
             "validation/reference/analytic/collision_paper_ratio5_scalars.csv",
         ),
     ] {
-        let mut c = preset.clone();
-        c.particles.count = 500;
-        c.time.dt = Some(dt);
-        c.time.wet_dt = None;
-        c.time.wet_guard = None;
-        c.time.guard = GuardMode::DashpotSweep;
-        let params = resolve(&c).unwrap();
+        // (Dry spheres: the viscosity and surface tension do not act.)
+        let params = paper_at(dt, GuardMode::DashpotSweep, 1e-3);
         let (mut engine, mut state) =
             drum::scenario::custom::facing_pair(params, classes, gap, 0.5 * speed);
         // (gap, relative normal velocity) of sphere 2 against sphere 1.
@@ -397,7 +388,9 @@ fn a_lone_pair_rebounds_under_the_sweep_as_the_explicit_scheme_does() {
                 break;
             }
         }
-        let emulated = reference_scalar(file, "restitution_verlet_exact_decay_dt_2.5e-8_midstep");
+        let emulated = Table::read(&Path::new(env!("CARGO_MANIFEST_DIR")).join(file))
+            .and_then(|t| t.scalar("restitution_verlet_exact_decay_dt_2.5e-8_midstep"))
+            .unwrap();
         assert!(
             (e / emulated - 1.0).abs() < 1e-8,
             "{classes:?}: swept e {e}, emulated {emulated}"

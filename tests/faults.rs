@@ -574,9 +574,18 @@ fn resume_at_another_time_step_is_recorded_and_the_same_one_is_no_change() {
 /// `time.wet_dt` and `time.wet_guard`: a run that changes dt and guard at the
 /// wetting is bit for bit the study's branch of it (the plain run's pre-wetting
 /// checkpoint resumed with `--dt` and `--guard`), its dry part is the plain
-/// run's, and a resume of its own pre-wetting checkpoint makes the change too.
+/// run's, and a resume of its own pre-wetting checkpoint makes the change too;
+/// for the guard the `paper` presets used until 2026-12-22 and the dashpot
+/// sweep they use since (which also switches the damping treatment).
 #[test]
 fn a_wet_phase_at_another_dt_is_the_resumed_branch_bit_for_bit() {
+    use drum::config::schema::GuardMode;
+    for wet_guard in [GuardMode::DashpotsFirst, GuardMode::DashpotSweep] {
+        a_wet_phase_is_the_resumed_branch(wet_guard);
+    }
+}
+
+fn a_wet_phase_is_the_resumed_branch(wet_guard: drum::config::schema::GuardMode) {
     use drum::config::schema::GuardMode;
     use drum::simulation::Stop;
     let mut plain = small();
@@ -585,7 +594,7 @@ fn a_wet_phase_at_another_dt_is_the_resumed_branch_bit_for_bit() {
     let dt = drum::config::resolve(&plain).unwrap().dt;
     let mut phased = plain.clone();
     phased.time.wet_dt = Some(dt / 2.0);
-    phased.time.wet_guard = Some(GuardMode::DashpotsFirst);
+    phased.time.wet_guard = Some(wet_guard);
     let every_rotation = Some(CheckpointEvery::Rotations(1));
     let run = |plan: Plan, rec: &mut Recorder| {
         on_threads(2, || {
@@ -628,7 +637,7 @@ fn a_wet_phase_at_another_dt_is_the_resumed_branch_bit_for_bit() {
 
     let branch = Plan {
         new_dt: Some(dt / 2.0),
-        new_guard: Some(GuardMode::DashpotsFirst),
+        new_guard: Some(wet_guard),
         ..Plan::resume(theirs)
     };
     let branch_out = run(branch, &mut Recorder::default());
