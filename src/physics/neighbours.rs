@@ -102,10 +102,15 @@ impl NeighbourList {
     /// Rebuilds the candidate pairs (i < j, sorted) from `positions` and the
     /// per-particle index, each particle's entries in ascending partner id.
     ///
-    /// Each pair is found by its larger particle (the lower id on a tie),
-    /// which searches the cells within its own reach 2 r_i + skin + extra:
-    /// with a wide size distribution the many small particles then look only
-    /// at their nearest cells and only the few large ones search far.
+    /// Each pair is found by its larger particle, which searches the cells
+    /// within its own reach 2 r_i + skin + extra: with a wide size
+    /// distribution the many small particles then look only at their
+    /// nearest cells and only the few large ones search far. A pair of equal
+    /// radii is found by the particle in the lower cell (flat index, z then
+    /// y then x), or in one cell by the lower storage index; so a particle
+    /// of the smallest radius, which owns no pair with a larger one, skips
+    /// the cells below its own, about half its search. Which particle finds
+    /// a pair changes nothing: the pairs are sorted and unique.
     pub fn rebuild(
         &mut self,
         positions: &[Vec3],
@@ -147,24 +152,43 @@ impl NeighbourList {
         } else {
             0.0
         };
+        let r_min = radius.iter().copied().fold(f64::INFINITY, f64::min);
         let this = &*self;
         // Each task collects its pairs into one vector; the concatenation
         // order does not matter, as the pairs are sorted (and unique) below.
-        let mut pairs: Vec<[u32; 2]> = (0..n)
+        let pairs: Vec<[u32; 2]> = (0..n)
             .into_par_iter()
             .with_min_len(256)
             .fold(Vec::new, |mut out, i| {
                 let search = 2.0 * radius[i] + skin + max_extra;
                 let span = (search / this.cell_size).ceil() as usize;
                 let [cx, cy, cz] = this.cell_of(&positions[i]);
-                for z in cz.saturating_sub(span)..=(cz + span).min(nz - 1) {
-                    for y in cy.saturating_sub(span)..=(cy + span).min(ny - 1) {
+                let own_cell = cells[i];
+                // No partner is smaller: only cells from its own on.
+                let forward_only = radius[i] == r_min;
+                let z0 = if forward_only {
+                    cz
+                } else {
+                    cz.saturating_sub(span)
+                };
+                for z in z0..=(cz + span).min(nz - 1) {
+                    let y0 = if forward_only && z == cz {
+                        cy
+                    } else {
+                        cy.saturating_sub(span)
+                    };
+                    for y in y0..=(cy + span).min(ny - 1) {
                         let row = (z * ny + y) * nx;
-                        let (x0, x1) = (cx.saturating_sub(span), (cx + span).min(nx - 1));
+                        let x0 = if forward_only && z == cz && y == cy {
+                            cx
+                        } else {
+                            cx.saturating_sub(span)
+                        };
+                        let x1 = (cx + span).min(nx - 1);
                         for &j in &members[start[row + x0] as usize..start[row + x1 + 1] as usize] {
                             let j = j as usize;
-                            let owns =
-                                radius[i] > radius[j] || (radius[i] == radius[j] && id[i] < id[j]);
+                            let owns = radius[i] > radius[j]
+                                || (radius[i] == radius[j] && (own_cell, i) < (cells[j], j));
                             if !owns {
                                 continue;
                             }
@@ -186,7 +210,7 @@ impl NeighbourList {
                 a.append(&mut b);
                 a
             });
-        pairs.par_sort_unstable();
+        let pairs = sorted_pairs(n, &pairs);
         self.index = build_index(n, &pairs, id);
         self.reference = positions.to_vec();
         self.builds += 1;
@@ -209,6 +233,30 @@ fn morton(x: usize, y: usize, z: usize) -> u64 {
     spread(x) | spread(y) << 1 | spread(z) << 2
 }
 
+/// The pairs (i < j, unique) sorted by (i, j): counted into buckets by i,
+/// then each bucket (a particle's few partners) sorted by j. The order of a
+/// full sort, in linear time.
+fn sorted_pairs(n: usize, found: &[[u32; 2]]) -> Vec<[u32; 2]> {
+    let mut start = vec![0usize; n + 1];
+    for &[i, _] in found {
+        start[i as usize + 1] += 1;
+    }
+    for k in 0..n {
+        start[k + 1] += start[k];
+    }
+    let mut fill = start.clone();
+    let mut out = vec![[0u32; 2]; found.len()];
+    for &pair in found {
+        let i = pair[0] as usize;
+        out[fill[i]] = pair;
+        fill[i] += 1;
+    }
+    for_each_segment(&mut out, &start, |_, bucket| {
+        bucket.sort_unstable_by_key(|&[_, j]| j)
+    });
+    out
+}
+
 /// CSR index of pairs per particle, each particle's entries in ascending id
 /// of the partner, so that sums over a particle's pairs have a fixed order.
 pub fn build_index(n: usize, pairs: &[[u32; 2]], id: &[u32]) -> PairIndex {
@@ -228,15 +276,24 @@ pub fn build_index(n: usize, pairs: &[[u32; 2]], id: &[u32]) -> PairIndex {
         entries[fill[*j as usize] as usize] = k as u32 | SECOND;
         fill[*j as usize] += 1;
     }
-    let partner_id = |e: &u32| {
+    let partner_id = |e: u32| {
         let [a, b] = pairs[(e & !SECOND) as usize];
         id[if e & SECOND != 0 { a } else { b } as usize]
     };
+    // Each entry keyed by its partner's id (high bits); partners are
+    // distinct, so each sorted segment is unique.
+    let mut keyed: Vec<u64> = entries
+        .par_iter()
+        .with_min_len(1024)
+        .map(|&e| (u64::from(partner_id(e)) << 32) | u64::from(e))
+        .collect();
     let bounds: Vec<usize> = offsets.iter().map(|&o| o as usize).collect();
-    // Partners are distinct, so each sorted segment is unique.
-    for_each_segment(&mut entries, &bounds, |_, segment| {
-        segment.sort_unstable_by_key(partner_id)
-    });
+    for_each_segment(&mut keyed, &bounds, |_, segment| segment.sort_unstable());
+    entries
+        .par_iter_mut()
+        .with_min_len(1024)
+        .zip(&keyed)
+        .for_each(|(e, &k)| *e = k as u32);
     PairIndex { offsets, entries }
 }
 
@@ -262,7 +319,101 @@ pub fn for_each_segment<T: Send>(
 
 #[cfg(test)]
 mod tests {
-    use super::morton;
+    use super::*;
+
+    /// A polydisperse bed (three radii, many equal, some particles outside
+    /// the domain and so clamped into its edge cells, half of them wet with
+    /// an extra reach): the build finds exactly the pairs a test of every
+    /// pair finds, sorted, and indexes each twice in ascending partner id.
+    #[test]
+    fn a_build_lists_every_pair_within_reach_once() {
+        let mut seed = 12345u64;
+        let mut uniform = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let n = 1500;
+        let radii = [0.5e-3, 1.5e-3, 2.5e-3];
+        let half = Vec3::new(0.012, 0.012, 0.01);
+        let (mut positions, mut radius, mut class, mut wet) = (vec![], vec![], vec![], vec![]);
+        for k in 0..n {
+            let c = [0, 0, 0, 0, 0, 0, 0, 1, 1, 2][k % 10];
+            // Up to 10 % beyond the domain on every side.
+            let x = Vec3::new(
+                (2.0 * uniform() - 1.0) * 1.1 * half.x,
+                (2.0 * uniform() - 1.0) * 1.1 * half.y,
+                (2.0 * uniform() - 1.0) * 1.1 * half.z,
+            );
+            positions.push(x);
+            radius.push(radii[c]);
+            class.push(c as u8);
+            wet.push(k % 2 == 0);
+        }
+        // Ids a permutation of storage, as after a re-sort.
+        let id: Vec<u32> = (0..n as u32).map(|k| (k * 7 + 3) % n as u32).collect();
+        let skin = 0.25e-3;
+        // Symmetric in the class pair, as `ContactModel::reach` is.
+        let extra: Vec<f64> = (0..9)
+            .map(|k| 0.05e-3 * (1 + (k / 3 + k % 3) % 3) as f64)
+            .collect();
+        let mut list = NeighbourList::new(half, 2.0 * radii[0] + skin, skin, extra.clone());
+        let pairs = list.rebuild(&positions, &radius, &class, &id, &wet, 3);
+        let mut expected = vec![];
+        for i in 0..n {
+            for j in i + 1..n {
+                let bridge = if wet[i] && wet[j] {
+                    extra[class[i] as usize * 3 + class[j] as usize]
+                } else {
+                    0.0
+                };
+                let reach = radius[i] + radius[j] + skin + bridge;
+                if (positions[i] - positions[j]).norm_squared() < reach * reach {
+                    expected.push([i as u32, j as u32]);
+                }
+            }
+        }
+        assert!(
+            expected.len() > 1000,
+            "too few pairs to test: {}",
+            expected.len()
+        );
+        let missing: Vec<_> = expected
+            .iter()
+            .filter(|p| pairs.binary_search(p).is_err())
+            .collect();
+        let extra_found: Vec<_> = pairs
+            .iter()
+            .filter(|p| expected.binary_search(p).is_err())
+            .collect();
+        assert!(
+            missing.is_empty() && extra_found.is_empty() && pairs.len() == expected.len(),
+            "{} pairs, {} expected; missing {:?}; not expected {:?}",
+            pairs.len(),
+            expected.len(),
+            &missing[..missing.len().min(5)],
+            &extra_found[..extra_found.len().min(5)]
+        );
+        let index = &list.index;
+        assert_eq!(index.entries.len(), 2 * pairs.len());
+        for i in 0..n {
+            let partners: Vec<u32> = index.entries
+                [index.offsets[i] as usize..index.offsets[i + 1] as usize]
+                .iter()
+                .map(|&e| {
+                    let [a, b] = pairs[(e & !SECOND) as usize];
+                    let (me, other) = if e & SECOND != 0 { (b, a) } else { (a, b) };
+                    assert_eq!(me as usize, i);
+                    id[other as usize]
+                })
+                .collect();
+            assert!(
+                partners.windows(2).all(|w| w[0] < w[1]),
+                "particle {i}: {partners:?}"
+            );
+        }
+    }
 
     #[test]
     fn morton_interleaves_the_cell_bits() {

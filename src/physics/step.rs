@@ -894,27 +894,36 @@ impl Engine {
         let pairs = self
             .neighbours
             .rebuild(&p.position, &p.radius, &p.class, &p.id, &p.wet, nc);
-        let carried = |&[i, j]: &[u32; 2]| -> Option<PairHistory> {
-            let (a, b) = (p.id[i as usize], p.id[j as usize]);
-            let at = active
-                .binary_search_by_key(&[a.min(b), a.max(b)], |(key, _)| *key)
-                .ok()?;
-            let mut h = active[at].1;
-            if a > b {
-                h.spring = -h.spring;
-            }
-            Some(h)
-        };
-        let history: Vec<PairHistory> = pairs
+        // Each active contact's slot in the new (sorted) pair list, found
+        // from its particles' new storage indices; its spring is stored
+        // for the pair's storage order (negated where the lower storage
+        // index holds the higher id). Every other pair starts fresh.
+        let mut storage_of = vec![0u32; p.len()];
+        for (k, &id) in p.id.iter().enumerate() {
+            storage_of[id as usize] = k as u32;
+        }
+        let slots: Vec<(usize, PairHistory)> = active
             .par_iter()
-            .with_min_len(1024)
-            .map(|pair| carried(pair).unwrap_or_default())
+            .with_min_len(256)
+            .filter_map(|&([a, b], h)| {
+                let (ia, ib) = (storage_of[a as usize], storage_of[b as usize]);
+                let at = pairs.binary_search(&[ia.min(ib), ia.max(ib)]).ok()?;
+                let mut h = h;
+                if ia > ib {
+                    h.spring = -h.spring;
+                }
+                Some((at, h))
+            })
             .collect();
         debug_assert_eq!(
-            pairs.iter().filter(|pair| carried(pair).is_some()).count(),
+            slots.len(),
             active.len(),
             "an active contact fell out of the neighbour list"
         );
+        let mut history = vec![PairHistory::default(); pairs.len()];
+        for (at, h) in slots {
+            history[at] = h;
+        }
         let index = &self.neighbours.index;
         let guard = &mut self.guard;
         let (share_max, share_max_wet) = (&guard.pair_share_max, &guard.pair_share_max_wet);
