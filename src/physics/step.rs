@@ -254,7 +254,8 @@ pub struct Workspace {
     pair_active: Vec<bool>,
     /// Pair history after this step (committed in pass 5).
     pair_next: Vec<PairHistory>,
-    /// Each pair's stability share (pass 3).
+    /// Each interacting pair's stability share (pass 3); stale where
+    /// `pair_active` is false (the sums skip those pairs).
     pair_share: Vec<f64>,
     /// Its spring part (pass 3; written only for the `dashpots_first` guard).
     pair_spring_share: Vec<f64>,
@@ -956,7 +957,8 @@ impl Engine {
 
     /// Pass 3: whether each candidate pair interacts, and the force of those
     /// that do with unscaled coefficients, each into its own slot; every
-    /// pair's next history and stability share (zero when it does not); returns
+    /// pair's next history (fresh when it does not interact) and the
+    /// stability share of those that do; returns
     /// the number of interacting (touching or bridged) pairs and whether any
     /// bridge formed or broke (before pass 5 commits; a sum and an `or`, so
     /// independent of how the pairs are split among threads).
@@ -1018,13 +1020,10 @@ impl Engine {
                         active[k] = r.is_some();
                         let Some(r) = r else {
                             // Out of reach (and so without a bridge before or
-                            // after); its force slot is left stale, as nothing
-                            // reads the force of an inactive pair.
+                            // after); its force and share slots are left
+                            // stale, as nothing reads those of an inactive
+                            // pair. Its history is written: the buffers swap.
                             next[k] = PairHistory::default();
-                            share[k] = 0.0;
-                            if SPLIT {
-                                spring[k] = 0.0;
-                            }
                             continue;
                         };
                         force[k] = r.force;
