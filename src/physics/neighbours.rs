@@ -132,19 +132,7 @@ impl NeighbourList {
                 (cz * ny + cy) * nx + cx
             })
             .collect();
-        let mut start = vec![0u32; n_cells + 1];
-        for &c in &cells {
-            start[c + 1] += 1;
-        }
-        for c in 0..n_cells {
-            start[c + 1] += start[c];
-        }
-        let mut fill = start.clone();
-        let mut members = vec![0u32; n];
-        for (i, &c) in cells.iter().enumerate() {
-            members[fill[c] as usize] = i as u32;
-            fill[c] += 1;
-        }
+        let (members, start) = bucket_order(n, n_cells, |i| cells[i]);
         let skin = self.skin;
         let extra = &self.extra_reach;
         let max_extra = if wet.iter().any(|&w| w) {
@@ -233,25 +221,39 @@ fn morton(x: usize, y: usize, z: usize) -> u64 {
     spread(x) | spread(y) << 1 | spread(z) << 2
 }
 
-/// The pairs (i < j, unique) sorted by (i, j): counted into buckets by i,
-/// then each bucket (a particle's few partners) sorted by j. The order of a
-/// full sort, in linear time.
+/// A stable counting sort: the items 0..count ordered by `bucket(k)` (each
+/// below `n_buckets`), ascending k inside a bucket. Returns that order and
+/// the bucket starts: bucket b holds `order[starts[b]..starts[b + 1]]`.
+fn bucket_order(
+    count: usize,
+    n_buckets: usize,
+    bucket: impl Fn(usize) -> usize,
+) -> (Vec<u32>, Vec<u32>) {
+    let mut starts = vec![0u32; n_buckets + 1];
+    for k in 0..count {
+        starts[bucket(k) + 1] += 1;
+    }
+    for b in 0..n_buckets {
+        starts[b + 1] += starts[b];
+    }
+    let mut fill = starts.clone();
+    let mut order = vec![0u32; count];
+    for k in 0..count {
+        let b = bucket(k);
+        order[fill[b] as usize] = k as u32;
+        fill[b] += 1;
+    }
+    (order, starts)
+}
+
+/// The pairs (i < j, unique) sorted by (i, j): counted into buckets by i
+/// (`bucket_order`), then each bucket (a particle's few partners) sorted by
+/// j. The order of a full sort, in linear time.
 fn sorted_pairs(n: usize, found: &[[u32; 2]]) -> Vec<[u32; 2]> {
-    let mut start = vec![0usize; n + 1];
-    for &[i, _] in found {
-        start[i as usize + 1] += 1;
-    }
-    for k in 0..n {
-        start[k + 1] += start[k];
-    }
-    let mut fill = start.clone();
-    let mut out = vec![[0u32; 2]; found.len()];
-    for &pair in found {
-        let i = pair[0] as usize;
-        out[fill[i]] = pair;
-        fill[i] += 1;
-    }
-    for_each_segment(&mut out, &start, |_, bucket| {
+    let (order, starts) = bucket_order(found.len(), n, |k| found[k][0] as usize);
+    let mut out: Vec<[u32; 2]> = order.iter().map(|&k| found[k as usize]).collect();
+    let bounds: Vec<usize> = starts.iter().map(|&s| s as usize).collect();
+    for_each_segment(&mut out, &bounds, |_, bucket| {
         bucket.sort_unstable_by_key(|&[_, j]| j)
     });
     out

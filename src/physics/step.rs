@@ -899,10 +899,7 @@ impl Engine {
         // from its particles' new storage indices; its spring is stored
         // for the pair's storage order (negated where the lower storage
         // index holds the higher id). Every other pair starts fresh.
-        let mut storage_of = vec![0u32; p.len()];
-        for (k, &id) in p.id.iter().enumerate() {
-            storage_of[id as usize] = k as u32;
-        }
+        let storage_of = p.by_id();
         let slots: Vec<(usize, PairHistory)> = active
             .par_iter()
             .with_min_len(256)
