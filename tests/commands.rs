@@ -286,6 +286,24 @@ fn bench_reports_speed_and_phases() {
     assert_eq!(results[1]["threads"], 2);
     assert!(results[0]["particle_steps_per_s"].as_f64().unwrap() > 0.0);
     assert!(results[0]["phases_s"]["pair_forces"].as_f64().unwrap() >= 0.0);
+    // The pair counts come from the state, the same on any thread count.
+    let per_particle = |r: &serde_json::Value, key: &str| r[key].as_f64().unwrap();
+    for key in [
+        "candidate_pairs_per_particle",
+        "interacting_pairs_per_particle",
+    ] {
+        assert_eq!(
+            per_particle(&results[0], key),
+            per_particle(&results[1], key),
+            "{key}"
+        );
+    }
+    let candidates = per_particle(&results[0], "candidate_pairs_per_particle");
+    let interacting = per_particle(&results[0], "interacting_pairs_per_particle");
+    assert!(
+        candidates > interacting && interacting > 0.0,
+        "{candidates} {interacting}"
+    );
     assert_eq!(doc["particles"], 400);
     assert!(doc["peak_resident_bytes"].as_u64().unwrap() > 1_000_000);
     assert!(dir.join("cache/drum/speed.toml").is_file());

@@ -5,7 +5,8 @@
 #   benches/peers/sitting.sh LIGGGHTS_WORKDIR LAMMPS_WORKDIR [ROUNDS]
 #
 # The two work directories are those of prepare_liggghts.sh / prepare_lammps.sh (made first
-# if they hold no flow_state.data). ROUNDS default 3. Environment:
+# if they hold no flow_state.data). ROUNDS default 3. Prints the medians and, as a second
+# estimate less hostage to the host, each code's best round. Environment:
 #   DRUM       : the drum binary (default target/release/drum)
 #   DRUM_FROM  : a drum checkpoint to time from (e.g. a bench-liggghts run's rot_0003.h5, the
 #                flow state after 3 rotations as the peers'); without it `drum bench` pours,
@@ -31,7 +32,7 @@ for round in $(seq 1 "$ROUNDS"); do
   "$here/liggghts_timing.sh" "$L" 2>/dev/null | tee -a "$lines"
   "$here/lammps_timing.sh" "$M" 2>/dev/null | tee -a "$lines"
 done
-echo "# medians over $ROUNDS rounds (particle-steps per second; min-max in brackets)"
+echo "# medians over $ROUNDS rounds (particle-steps per second; min-max in brackets), then the best rounds"
 python3 - "$lines" <<'PY'
 import re, sys, statistics
 rows = {}
@@ -48,5 +49,15 @@ for (code, n), v in sorted(rows.items(), key=lambda kv: (kv[0][1], kv[0][0])):
 for code in sorted({c for c, _ in rows}):
     if (code, 1) in med and (code, 2) in med:
         print(f"{code}: 2 over 1 = {med[(code, 2)] / med[(code, 1)]:.2f}")
+# The host's noise only ever slows a round (other tenants' cache and memory
+# traffic), so each code's fastest round is a second estimate of its speed,
+# less hostage to the host than the median; both are printed, neither chosen.
+best = {k: max(v) for k, v in rows.items()}
+for (code, n) in sorted(best, key=lambda k: (k[1], k[0])):
+    if code != "drum" and ("drum", n) in best:
+        print(f"best rounds, {n} thread(s)/rank(s): drum / {code} = {best[('drum', n)] / best[(code, n)]:.2f}")
+for code in sorted({c for c, _ in rows}):
+    if (code, 1) in best and (code, 2) in best:
+        print(f"{code}: best 2 over best 1 = {best[(code, 2)] / best[(code, 1)]:.2f}")
 PY
 rm -f "$lines"

@@ -141,12 +141,21 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
             "threads={t} particles={n} steps={} wall_s={wall:.3} neighbour_builds={} particle_steps_per_s={last:.4e}",
             args.steps, sim.totals.rebuilds
         );
+        // Per particle, so that drums of different sizes or flows compare:
+        // the pair pass's work grows with the candidates and the contacts.
+        let candidates = sim.state.contacts.pairs.len() as f64 / n as f64;
+        let contacts = sim.totals.contact_steps as f64 / (args.steps as f64 * n as f64);
+        println!(
+            "  per particle: {candidates:.3} candidate pairs (at the end), {contacts:.3} interacting pairs (mean over the timed steps)"
+        );
         let tm = sim.totals.times;
         results.push(serde_json::json!({
             "threads": t,
             "wall_s": wall,
             "particle_steps_per_s": last,
             "neighbour_builds": sim.totals.rebuilds,
+            "candidate_pairs_per_particle": candidates,
+            "interacting_pairs_per_particle": contacts,
             "phases_s": {
                 "kick_and_drift": tm.kick_and_drift,
                 "neighbours": tm.neighbours,
