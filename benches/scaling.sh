@@ -4,7 +4,9 @@
 # preset), at the same flow stage: each is poured, settled, spun up and turned
 # WARM_ROTATIONS untimed by `drum bench`, then timed. Prints each bench's result lines,
 # then per thread count the ratio (particle-steps/s of 100,000) / (that of 5000) and
-# each drum's peak memory per particle. Issue #13 asks for a ratio of at least 0.8.
+# each drum's peak memory per particle, the pairs per particle of each drum and the ratio of
+# contact-steps per second (the 100,000-particle bed holds more contacts per particle).
+# Issue #13 asks for a particle-step ratio of at least 0.8.
 #
 #   benches/scaling.sh [WARM_ROTATIONS] [OUT_DIR]
 #
@@ -36,9 +38,22 @@ def speeds(name):
 def memory(name):
     d = docs[name]
     return d["peak_resident_bytes"] / d["particles"] if d["peak_resident_bytes"] else float("nan")
+def per_particle(name, key):
+    values = [r.get(key) for r in docs[name]["results"]]
+    return values[0] if values and values[0] is not None else float("nan")
 small, large = speeds("small"), speeds("large")
 for t in sorted(small):
     if t in large:
         print(f"threads={t}: 5000 {small[t]:.3e}, 100000 {large[t]:.3e} particle-steps/s, ratio {large[t] / small[t]:.3f}")
+# The larger bed is denser (more contacts per particle), so its particle-steps
+# cost more work: the ratio per interacting pair says how much of the gap is that.
+contacts = {name: per_particle(name, "interacting_pairs_per_particle") for name in docs}
+candidates = {name: per_particle(name, "candidate_pairs_per_particle") for name in docs}
+print(f"per particle: 5000 {candidates['small']:.3f} candidate and {contacts['small']:.3f} interacting pairs, "
+      f"100000 {candidates['large']:.3f} and {contacts['large']:.3f}")
+for t in sorted(small):
+    if t in large:
+        per_contact = (large[t] * contacts["large"]) / (small[t] * contacts["small"])
+        print(f"threads={t}: ratio per interacting pair (contact-steps/s) {per_contact:.3f}")
 print(f"peak resident memory per particle (whole process): 5000 {memory('small'):.0f} B, 100000 {memory('large'):.0f} B")
 PY
