@@ -46,9 +46,11 @@ print("|---|---|---|---|---|")
 for (code, n), v in sorted(rows.items(), key=lambda kv: (kv[0][1], kv[0][0])):
     ratio = med.get(("drum", n), float("nan")) / med[(code, n)]
     print(f"| {code} | {n} | {med[(code, n)]:.3e} | {min(v):.3e}-{max(v):.3e} | {ratio:.2f} |")
-for code in sorted({c for c, _ in rows}):
-    if (code, 1) in med and (code, 2) in med:
-        print(f"{code}: 2 over 1 = {med[(code, 2)] / med[(code, 1)]:.2f}")
+def two_over_one(stat, label):
+    for code in sorted({c for c, _ in rows}):
+        if (code, 1) in stat and (code, 2) in stat:
+            print(f"{code}: {label} = {stat[(code, 2)] / stat[(code, 1)]:.2f}")
+two_over_one(med, "2 over 1")
 # The host's noise only ever slows a round (other tenants' cache and memory
 # traffic), so each code's fastest round is a second estimate of its speed,
 # less hostage to the host than the median; both are printed, neither chosen.
@@ -56,8 +58,6 @@ best = {k: max(v) for k, v in rows.items()}
 for (code, n) in sorted(best, key=lambda k: (k[1], k[0])):
     if code != "drum" and ("drum", n) in best:
         print(f"best rounds, {n} thread(s)/rank(s): drum / {code} = {best[('drum', n)] / best[(code, n)]:.2f}")
-for code in sorted({c for c, _ in rows}):
-    if (code, 1) in best and (code, 2) in best:
-        print(f"{code}: best 2 over best 1 = {best[(code, 2)] / best[(code, 1)]:.2f}")
+two_over_one(best, "best 2 over best 1")
 PY
 rm -f "$lines"

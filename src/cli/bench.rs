@@ -129,6 +129,8 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
         sim.state = start_state.clone();
         sim.engine = start_engine.clone();
         sim.totals = Default::default();
+        // The guard's tally counts the interacting pair-steps (see below).
+        sim.guard = Default::default();
         let wall = pool.install(|| -> Result<f64, crate::scenario::run::RunError> {
             let clock = Instant::now();
             sim.run_steps(args.steps)?;
@@ -144,7 +146,7 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
         // Per particle, so that drums of different sizes or flows compare:
         // the pair pass's work grows with the candidates and the contacts.
         let candidates = sim.state.contacts.pairs.len() as f64 / n as f64;
-        let contacts = sim.totals.contact_steps as f64 / (args.steps as f64 * n as f64);
+        let contacts = sim.guard.contact_steps as f64 / (args.steps as f64 * n as f64);
         println!(
             "  per particle: {candidates:.3} candidate pairs (at the end), {contacts:.3} interacting pairs (mean over the timed steps)"
         );

@@ -108,9 +108,6 @@ pub struct StepTotals {
     pub times: PhaseTimes,
     pub rebuilds: u64,
     pub guarded_steps: u64,
-    /// Interacting pairs summed over the steps (contacts x steps), so that
-    /// a benchmark can give the cost per contact as well as per particle.
-    pub contact_steps: u64,
 }
 
 impl StepTotals {
@@ -119,7 +116,6 @@ impl StepTotals {
         self.times += r.times;
         self.rebuilds += r.rebuilt as u64;
         self.guarded_steps += r.guard_acted as u64;
-        self.contact_steps += r.contacts;
     }
 }
 
