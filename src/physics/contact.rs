@@ -36,6 +36,12 @@
 //!    through `model::snapshot`).
 //! 5. Add an analytic validation case (`validation/cases/analytic/`) and, where
 //!    a peer code has the law, a cross-code case.
+//!
+//! A new law needs nothing more for speed: pass 3 evaluates every law here
+//! one pair at a time. The dry linear law alone also has a kernel that
+//! takes four pairs at once (`physics::pair_lanes`), which repeats
+//! [`evaluate`]'s operations for that law; change that law's arithmetic here
+//! and its test `lanes_match_the_scalar_law` fails until the kernel follows.
 
 use super::damping::{
     exact_decay_coefficient, spring_share, stability_share, DampingTreatment, GuardScale,

@@ -5,6 +5,7 @@ pub mod contact;
 pub mod damping;
 pub mod laws;
 pub mod neighbours;
+pub mod pair_lanes;
 pub mod stability;
 pub mod step;
 pub mod sweep;

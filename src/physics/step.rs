@@ -11,6 +11,7 @@
 //! 3. [`Engine::pair_forces`]: for every candidate pair whether it interacts
 //!    (touches, or held a bridge), and the force of those that do, unscaled,
 //!    into their own slots of the pair buffer (history read, not written);
+//!    dry linear contacts four at a time (`pair_lanes`, the same bits);
 //! 4. [`Engine::stability_sums`]: per particle at risk, its stability sum s_i
 //!    and guard factors (`damping.rs`); whether any exceeds the limit (skipped
 //!    when no particle is at risk);
@@ -42,6 +43,7 @@ use super::contact::{
 };
 use super::damping::{self, DampingTreatment, GuardMode, GuardScale};
 use super::neighbours::{NeighbourList, SECOND};
+use super::pair_lanes::{self, DryLinear, LANES};
 use super::sweep::{self, SweepOrder};
 use crate::config::Params;
 use crate::geometry::{DrumMesh, FacetHit, Feature, MAX_WALL_HITS};
@@ -218,7 +220,8 @@ impl GuardActed {
 /// costs little, small enough to balance 2 threads on a few thousand particles.
 const MIN_TASK: usize = 128;
 
-/// Pairs per chunk of the pair pass (fixed, like [`PARTICLE_CHUNK`]).
+/// Pairs per chunk of the pair pass (fixed, like [`PARTICLE_CHUNK`]; at
+/// most 2^16, as pass 3 lists a chunk's pairs by u16).
 const PAIR_CHUNK: usize = 4 * MIN_TASK;
 
 /// Particles per chunk of a per-particle pass. Fixed, never derived from
@@ -323,7 +326,6 @@ impl FacetCandidates {
     const SEARCH: u8 = u8::MAX;
     /// Reach beyond the radius, in skins.
     const MARGIN_SKINS: f64 = 1.51;
-
     /// Particle `i`'s facet contacts at lab-frame position `x` (`to_drum`
     /// turns it into the drum frame): among its listed candidates, or by
     /// searching the mesh where its list overflowed. Most particles list
@@ -546,6 +548,88 @@ impl FacetContacts<'_> {
         }
         *history = next;
         next.len
+    }
+}
+
+/// One chunk of pass 3: its pairs and history, the inputs, and its output
+/// slots; `SPLIT` also writes the spring shares.
+struct PairChunk<'a, const SPLIT: bool> {
+    model: &'a ContactModel,
+    p: &'a Particles,
+    treatment: DampingTreatment,
+    /// Per class pair, the coefficients of `pair_lanes` where it serves.
+    lane_laws: &'a [Option<DryLinear>],
+    pairs: &'a [[u32; 2]],
+    hist: &'a [PairHistory],
+    active: &'a mut [bool],
+    force: &'a mut [PairForce],
+    next: &'a mut [PairHistory],
+    share: &'a mut [f64],
+    spring_share: &'a mut [f64],
+    /// Interacting pairs so far, and whether a bridge formed or broke.
+    counts: (u64, bool),
+}
+
+impl<const SPLIT: bool> PairChunk<'_, SPLIT> {
+    /// Pair `k` on the scalar path (`pair_at`); left as the fresh,
+    /// inactive pair it was listed as when it does not interact.
+    fn one(&mut self, k: usize) {
+        let [i, j] = self.pairs[k];
+        let r = pair_at(
+            self.model,
+            self.p,
+            i as usize,
+            j as usize,
+            &self.hist[k],
+            GuardScale::UNSCALED,
+            self.treatment,
+        );
+        let Some(r) = r else {
+            return;
+        };
+        self.active[k] = true;
+        self.force[k] = r.force;
+        self.next[k] = r.history();
+        self.share[k] = r.share;
+        if SPLIT {
+            self.spring_share[k] = r.spring_share;
+        }
+        self.counts.0 += u64::from(r.share > 0.0);
+        self.counts.1 |= r.bridge != self.hist[k].bridge;
+    }
+
+    /// The first `waiting` pairs of `batch` through `pair_lanes` (dry,
+    /// unbridged, with a lane law); a short batch is padded with its first
+    /// pair, computed again and not written. A lane that does not touch
+    /// after all goes the scalar way.
+    fn lanes(&mut self, batch: &[usize; LANES], waiting: usize) {
+        let ks: [usize; LANES] = std::array::from_fn(|l| batch[if l < waiting { l } else { 0 }]);
+        let i = ks.map(|k| self.pairs[k][0] as usize);
+        let j = ks.map(|k| self.pairs[k][1] as usize);
+        let class = &self.p.class;
+        let laws: [DryLinear; LANES] = std::array::from_fn(|l| {
+            self.lane_laws[self.model.kind(class[i[l]], class[j[l]])].expect("a lane law")
+        });
+        let springs = ks.map(|k| self.hist[k].spring);
+        let out = pair_lanes::dry_linear(self.p, i, j, &laws, springs, self.model.dt);
+        for l in 0..waiting {
+            let k = ks[l];
+            if !out[l].touching {
+                self.one(k);
+                continue;
+            }
+            self.active[k] = true;
+            self.force[k] = out[l].force;
+            self.next[k] = PairHistory {
+                spring: out[l].spring,
+                bridge: false,
+            };
+            self.share[k] = laws[l].share;
+            if SPLIT {
+                self.spring_share[k] = laws[l].spring_share;
+            }
+            self.counts.0 += u64::from(laws[l].share > 0.0);
+        }
     }
 }
 
@@ -976,15 +1060,30 @@ impl Engine {
         }
     }
 
-    /// Pass 3 over fixed chunks of [`PAIR_CHUNK`] pairs, each a plain loop
-    /// (the counts are integer sums and an `or`, exact in any order);
-    /// `SPLIT` also writes each pair's spring share.
+    /// Pass 3 over fixed chunks of [`PAIR_CHUNK`] pairs (the counts are
+    /// integer sums and an `or`, exact in any order); `SPLIT` also writes
+    /// each pair's spring share. In each chunk, first the pairs that may
+    /// interact are listed (touching, or bridged), without a branch; then
+    /// those of a dry linear law go through `pair_lanes`, [`LANES`] at a
+    /// time, and the others one by one (`pair_at`). Each pair's results
+    /// are the same bits either way, so which way it goes changes nothing.
     fn pair_chunks<const SPLIT: bool>(&mut self, state: &State) -> (u64, bool) {
         let model = &self.model;
         let treatment = self.damping_treatment;
         let p = &state.particles;
         let contacts = &state.contacts;
         let work = &mut self.work;
+        let dt = model.dt;
+        // Per class pair, the lanes' coefficients where they serve (pass 3
+        // is always unscaled).
+        let lane_laws: Vec<Option<DryLinear>> = model
+            .pairs
+            .iter()
+            .map(|law| DryLinear::of(law, dt, treatment))
+            .collect();
+        let any_lanes = lane_laws.iter().any(Option::is_some);
+        let (wet, class) = (&p.wet[..], &p.class[..]);
+        let dry_model = model.wet.is_none();
         contacts
             .pairs
             .par_chunks(PAIR_CHUNK)
@@ -996,43 +1095,73 @@ impl Engine {
             .zip(work.pair_spring_share.par_chunks_mut(PAIR_CHUNK))
             .map(
                 |((((((pairs, hist), force), active), next), share), spring)| {
-                    let mut counts = (0u64, false);
                     // (Every chunk as long as `pairs`, so that no index below
                     // needs its own bounds check.)
                     let n = pairs.len();
                     let (hist, force, active) = (&hist[..n], &mut force[..n], &mut active[..n]);
                     let (next, share) = (&mut next[..n], &mut share[..n]);
                     let spring = &mut spring[..n];
+                    // First the pairs that may interact, listed (without a
+                    // branch) so that the lanes can take them four at a
+                    // time: touching (not out of reach by `pair_at`'s test,
+                    // NaN included) or bridged, about one in ten. Every
+                    // other pair is out of reach, with the fresh history
+                    // (its force and share slots are left stale, as nothing
+                    // reads those of an inactive pair; its history is
+                    // written, as the buffers swap).
+                    let mut listed = [0u16; PAIR_CHUNK];
+                    let mut count = 0;
                     for k in 0..n {
                         let [i, j] = pairs[k];
-                        let r = pair_at(
-                            model,
-                            p,
-                            i as usize,
-                            j as usize,
-                            &hist[k],
-                            GuardScale::UNSCALED,
-                            treatment,
-                        );
-                        active[k] = r.is_some();
-                        let Some(r) = r else {
-                            // Out of reach (and so without a bridge before or
-                            // after); its force and share slots are left
-                            // stale, as nothing reads those of an inactive
-                            // pair. Its history is written: the buffers swap.
-                            next[k] = PairHistory::default();
-                            continue;
-                        };
-                        force[k] = r.force;
-                        next[k] = r.history();
-                        share[k] = r.share;
-                        if SPLIT {
-                            spring[k] = r.spring_share;
-                        }
-                        counts.0 += u64::from(r.share > 0.0);
-                        counts.1 |= r.bridge != hist[k].bridge;
+                        let (i, j) = (i as usize, j as usize);
+                        let d = p.position[i] - p.position[j];
+                        let rsum = p.radius[i] + p.radius[j];
+                        let out_of_reach = d.norm_squared() >= rsum * rsum;
+                        listed[count % PAIR_CHUNK] = k as u16;
+                        count += usize::from(!out_of_reach | hist[k].bridge);
+                        active[k] = false;
+                        next[k] = PairHistory::default();
                     }
-                    counts
+                    let mut chunk = PairChunk::<SPLIT> {
+                        model,
+                        p,
+                        treatment,
+                        lane_laws: &lane_laws,
+                        pairs,
+                        hist,
+                        active,
+                        force,
+                        next,
+                        share,
+                        spring_share: spring,
+                        counts: (0, false),
+                    };
+                    // The lanes' pairs wait in `batch` until it is full.
+                    let mut batch = [0usize; LANES];
+                    let mut waiting = 0;
+                    for &k in &listed[..count] {
+                        let k = usize::from(k);
+                        let [i, j] = pairs[k];
+                        let (i, j) = (i as usize, j as usize);
+                        let in_lanes = any_lanes
+                            && !hist[k].bridge
+                            && (dry_model || !(wet[i] && wet[j]))
+                            && lane_laws[model.kind(class[i], class[j])].is_some();
+                        if !in_lanes {
+                            chunk.one(k);
+                            continue;
+                        }
+                        batch[waiting] = k;
+                        waiting += 1;
+                        if waiting == LANES {
+                            chunk.lanes(&batch, waiting);
+                            waiting = 0;
+                        }
+                    }
+                    if waiting > 0 {
+                        chunk.lanes(&batch, waiting);
+                    }
+                    chunk.counts
                 },
             )
             .reduce(|| (0, false), |a, b| (a.0 + b.0, a.1 || b.1))
