@@ -224,6 +224,9 @@ const MIN_TASK: usize = 128;
 /// most 2^16, as pass 3 lists a chunk's pairs by u16).
 const PAIR_CHUNK: usize = 4 * MIN_TASK;
 
+/// `Workspace::pair_slot` of a pair that does not interact.
+pub const NO_SLOT: u32 = u32::MAX;
+
 /// Particles per chunk of a per-particle pass. Fixed, never derived from
 /// the thread count: the chunks only set which particles a task handles and
 /// no sum crosses them today, but a reduction added over chunks later would
@@ -246,9 +249,17 @@ const EMPTY_HIT: FacetHit = FacetHit {
 /// Per-step buffers, rebuilt or overwritten every step; never state.
 #[derive(Debug, Clone, Default)]
 pub struct Workspace {
-    /// Force of each interacting candidate pair (pass 3; rescaled in pass 5);
-    /// stale where `pair_active` is false.
+    /// Force of each interacting candidate pair (pass 3; rescaled in pass 5),
+    /// at its `pair_slot`; stale elsewhere.
     pair_force: Vec<PairForce>,
+    /// Where the forces and shares of an interacting pair are kept
+    /// ([`NO_SLOT`] for the others): the pairs of pass-3 chunk c that
+    /// interact fill the slots from c x [`PAIR_CHUNK`] on, in the order
+    /// pass 3 evaluates them, so the one in ten that interact lie together.
+    /// Spread over the slots of every candidate, the gather's reads missed
+    /// the cache; packed, they fit it. The slots depend on the chunks
+    /// alone, never on the threads, and a value's slot changes none of its bits.
+    pair_slot: Vec<u32>,
     /// Whether the pair interacts (touching or bridged) this step (pass 3).
     /// The force of the others would be exactly zero, so the gather skips
     /// them: adding a zero changes no sum that does not hold -0 (and no sum
@@ -257,10 +268,11 @@ pub struct Workspace {
     pair_active: Vec<bool>,
     /// Pair history after this step (committed in pass 5).
     pair_next: Vec<PairHistory>,
-    /// Each interacting pair's stability share (pass 3); stale where
-    /// `pair_active` is false (the sums skip those pairs).
+    /// Each interacting pair's stability share (pass 3), at its
+    /// `pair_slot`; stale elsewhere (the sums skip the other pairs).
     pair_share: Vec<f64>,
-    /// Its spring part (pass 3; written only for the `dashpots_first` guard).
+    /// Its spring part (pass 3, at its slot; written only for the
+    /// `dashpots_first` guard).
     pair_spring_share: Vec<f64>,
     /// Per-particle guard factors from the stability sums s_i (pass 4;
     /// unscaled where s_i is within the limit or not computed).
@@ -562,6 +574,12 @@ struct PairChunk<'a, const SPLIT: bool> {
     pairs: &'a [[u32; 2]],
     hist: &'a [PairHistory],
     active: &'a mut [bool],
+    /// The chunk's pair slots (`Workspace::pair_slot`); the first slot of
+    /// the chunk is `first_slot`, and `filled` are taken.
+    slot: &'a mut [u32],
+    first_slot: u32,
+    filled: usize,
+    /// Indexed by slot, less `first_slot`.
     force: &'a mut [PairForce],
     next: &'a mut [PairHistory],
     share: &'a mut [f64],
@@ -571,6 +589,16 @@ struct PairChunk<'a, const SPLIT: bool> {
 }
 
 impl<const SPLIT: bool> PairChunk<'_, SPLIT> {
+    /// Marks pair `k` interacting and gives it the chunk's next slot
+    /// (less `first_slot`).
+    fn take_slot(&mut self, k: usize) -> usize {
+        let m = self.filled;
+        self.filled += 1;
+        self.active[k] = true;
+        self.slot[k] = self.first_slot + m as u32;
+        m
+    }
+
     /// Pair `k` on the scalar path (`pair_at`); left as the fresh,
     /// inactive pair it was listed as when it does not interact.
     fn one(&mut self, k: usize) {
@@ -587,12 +615,12 @@ impl<const SPLIT: bool> PairChunk<'_, SPLIT> {
         let Some(r) = r else {
             return;
         };
-        self.active[k] = true;
-        self.force[k] = r.force;
+        let m = self.take_slot(k);
+        self.force[m] = r.force;
         self.next[k] = r.history();
-        self.share[k] = r.share;
+        self.share[m] = r.share;
         if SPLIT {
-            self.spring_share[k] = r.spring_share;
+            self.spring_share[m] = r.spring_share;
         }
         self.counts.0 += u64::from(r.share > 0.0);
         self.counts.1 |= r.bridge != self.hist[k].bridge;
@@ -618,15 +646,15 @@ impl<const SPLIT: bool> PairChunk<'_, SPLIT> {
                 self.one(k);
                 continue;
             }
-            self.active[k] = true;
-            self.force[k] = out[l].force;
+            let m = self.take_slot(k);
+            self.force[m] = out[l].force;
             self.next[k] = PairHistory {
                 spring: out[l].spring,
                 bridge: false,
             };
-            self.share[k] = laws[l].share;
+            self.share[m] = laws[l].share;
             if SPLIT {
-                self.spring_share[k] = laws[l].spring_share;
+                self.spring_share[m] = laws[l].spring_share;
             }
             self.counts.0 += u64::from(laws[l].share > 0.0);
         }
@@ -1048,6 +1076,7 @@ impl Engine {
         let work = &mut self.work;
         work.pair_force.resize(np, PairForce::default());
         work.pair_active.resize(np, false);
+        work.pair_slot.resize(np, NO_SLOT);
         work.pair_next.resize(np, PairHistory::default());
         work.pair_share.resize(np, 0.0);
         // (Sized always, so that the chunks zip; written only when split.)
@@ -1090,16 +1119,18 @@ impl Engine {
             .zip(contacts.history.par_chunks(PAIR_CHUNK))
             .zip(work.pair_force.par_chunks_mut(PAIR_CHUNK))
             .zip(work.pair_active.par_chunks_mut(PAIR_CHUNK))
+            .zip(work.pair_slot.par_chunks_mut(PAIR_CHUNK))
             .zip(work.pair_next.par_chunks_mut(PAIR_CHUNK))
             .zip(work.pair_share.par_chunks_mut(PAIR_CHUNK))
             .zip(work.pair_spring_share.par_chunks_mut(PAIR_CHUNK))
+            .enumerate()
             .map(
-                |((((((pairs, hist), force), active), next), share), spring)| {
+                |(c, (((((((pairs, hist), force), active), slot), next), share), spring))| {
                     // (Every chunk as long as `pairs`, so that no index below
                     // needs its own bounds check.)
                     let n = pairs.len();
                     let (hist, force, active) = (&hist[..n], &mut force[..n], &mut active[..n]);
-                    let (next, share) = (&mut next[..n], &mut share[..n]);
+                    let (next, share, slot) = (&mut next[..n], &mut share[..n], &mut slot[..n]);
                     let spring = &mut spring[..n];
                     // First the pairs that may interact, listed (without a
                     // branch) so that the lanes can take them four at a
@@ -1120,6 +1151,7 @@ impl Engine {
                         listed[count % PAIR_CHUNK] = k as u16;
                         count += usize::from(!out_of_reach | hist[k].bridge);
                         active[k] = false;
+                        slot[k] = NO_SLOT;
                         next[k] = PairHistory::default();
                     }
                     let mut chunk = PairChunk::<SPLIT> {
@@ -1130,6 +1162,9 @@ impl Engine {
                         pairs,
                         hist,
                         active,
+                        slot,
+                        first_slot: (c * PAIR_CHUNK) as u32,
+                        filled: 0,
                         force,
                         next,
                         share,
@@ -1192,10 +1227,10 @@ impl Engine {
         let (shares, spring_shares) = (&work.pair_share, &work.pair_spring_share);
         let (wall_share, wall_spring_share) =
             (&self.guard.wall_share, &self.guard.wall_spring_share);
-        let (at_risk, counts, active) = (
+        let (at_risk, counts, slots) = (
             &self.guard.at_risk[..],
             &work.wall_hit_count[..],
-            &work.pair_active[..],
+            &work.pair_slot[..],
         );
         let (class, mass) = (&p.class[..], &p.mass[..]);
         let (wall_hits, wall_laws, dt) =
@@ -1205,9 +1240,9 @@ impl Engine {
         let sum_of = |entries: &[u32], start: f64, shares: &[f64]| {
             let mut sum = start;
             for &e in entries {
-                let pair = (e & !SECOND) as usize;
-                if active[pair] {
-                    sum += shares[pair];
+                let slot = slots[(e & !SECOND) as usize];
+                if slot != NO_SLOT {
+                    sum += shares[slot as usize];
                 }
             }
             sum
@@ -1280,6 +1315,7 @@ impl Engine {
         let model = &self.model;
         let treatment = self.damping_treatment;
         let (factors, active) = (&work.guard_factor[..], &work.pair_active[..]);
+        let slots = &work.pair_slot[..];
         let inputs = &*p;
         contacts
             .pairs
@@ -1288,10 +1324,14 @@ impl Engine {
             .zip(work.pair_force.par_chunks_mut(PAIR_CHUNK))
             .zip(work.pair_next.par_chunks(PAIR_CHUNK))
             .zip(active.par_chunks(PAIR_CHUNK))
-            .map(|((((pairs, hist), force), next), active)| {
+            .zip(slots.par_chunks(PAIR_CHUNK))
+            .enumerate()
+            .map(|(c, (((((pairs, hist), force), next), active), slots))| {
                 let n = pairs.len();
                 let (hist, force) = (&mut hist[..n], &mut force[..n]);
-                let (next, active) = (&next[..n], &active[..n]);
+                let (next, active, slots) = (&next[..n], &active[..n], &slots[..n]);
+                // (A slot of this chunk, less its first.)
+                let local = |k: usize| (slots[k] as usize) - c * PAIR_CHUNK;
                 let mut acted = GuardActed::NOTHING;
                 for k in 0..n {
                     // A pair out of reach stays so whatever its scale: its
@@ -1308,7 +1348,7 @@ impl Engine {
                     }
                     let r = pair_at(model, inputs, i, j, &hist[k], scale, treatment)
                         .unwrap_or_default();
-                    force[k] = r.force;
+                    force[local(k)] = r.force;
                     hist[k] = r.history();
                     // Only pairs that interact are changed by their scale.
                     if r.share > 0.0 {
@@ -1337,7 +1377,7 @@ impl Engine {
         let work = &mut self.work;
         let factors = &work.guard_factor[..];
         let buffer = &work.pair_force[..];
-        let active = &work.pair_active[..];
+        let slots = &work.pair_slot[..];
         let (wall_hits, wall_hit_count) = (&work.wall_hits[..], &work.wall_hit_count[..]);
         let facet_contacts = FacetContacts {
             rot,
@@ -1386,11 +1426,11 @@ impl Engine {
                         let mut force = gravity * m[k];
                         let mut torque = Vec3::zeros();
                         for &e in &index.entries[offsets[k] as usize..offsets[k + 1] as usize] {
-                            let pair = (e & !SECOND) as usize;
-                            if !active[pair] {
+                            let slot = slots[(e & !SECOND) as usize];
+                            if slot == NO_SLOT {
                                 continue;
                             }
-                            let pf = &buffer[pair];
+                            let pf = &buffer[slot as usize];
                             // +f on the pair's first particle, -f on its second.
                             force += negated_if(pf.force, e & SECOND != 0);
                             torque -= pf.n_cross_ft * r[k];
@@ -1459,6 +1499,7 @@ impl Engine {
             &work.pair_active,
             &mut contacts.history,
             &mut work.pair_force,
+            &work.pair_slot,
             &work.guard_factor,
             &work.sweep_order,
             &mut work.sweep_velocity,

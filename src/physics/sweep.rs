@@ -75,7 +75,8 @@ impl SweepOrder {
 
 /// Step 2 of the module doc over every interacting pair, in `order`. On
 /// entry `history` holds the trial springs of this step and `forces` the
-/// explicit forces (active pairs); on return the springs after the Coulomb
+/// explicit forces (active pairs, each at its slot `slots[pair]`,
+/// `step::Workspace::pair_slot`); on return the springs after the Coulomb
 /// cap and the pairs' total forces. `velocity` and `angular_velocity` hold
 /// the half-step velocities and are moved by every visit; the facet
 /// contacts' visits follow in the gather, per particle
@@ -90,6 +91,7 @@ pub fn sweep_pairs(
     active: &[bool],
     history: &mut [PairHistory],
     forces: &mut [PairForce],
+    slots: &[u32],
     factors: &[GuardScale],
     order: &SweepOrder,
     velocity: &mut [Vec3],
@@ -139,7 +141,7 @@ pub fn sweep_pairs(
         history[pair].spring = spring;
         push(&mut v[i], &mut w[i], i, &f, 1.0);
         push(&mut v[j], &mut w[j], j, &f, -1.0);
-        let total = &mut forces[pair];
+        let total = &mut forces[slots[pair] as usize];
         total.force += f.force;
         total.n_cross_ft += f.n_cross_ft;
     }
