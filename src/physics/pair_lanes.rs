@@ -20,8 +20,9 @@
 //! rotated spring) are both computed and the one the scalar path takes is
 //! selected. A lane that turns out not to touch (its gap rounds to zero) is
 //! left to the scalar path by its caller. `tests::lanes_match_the_scalar_law`
-//! checks the bits on random contacts; the state hashes of every validation
-//! case check them in the step.
+//! checks the bits on random contacts; in the step, the kernel left the
+//! state hashes of the quick preset, the bench drum and the wet flows as
+//! they were (the commit that added it lists them).
 
 use super::contact::{ContactLaw, Elastic, NormalDamping, PairForce, Tangential};
 use super::damping::{spring_share, stability_share, DampingTreatment};
