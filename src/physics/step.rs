@@ -261,8 +261,8 @@ pub struct Workspace {
     /// alone, never on the threads, and a value's slot changes none of its bits.
     pair_slot: Vec<u32>,
     /// Whether the pair interacts (touching or bridged) this step (pass 3).
-    /// The force of the others would be exactly zero, so the gather skips
-    /// them: adding a zero changes no sum that does not hold -0 (and no sum
+    /// The force of the others would be exactly zero, so the gather and the
+    /// sums skip them (they have no `pair_slot`): adding a zero changes no sum that does not hold -0 (and no sum
     /// here does: they start at gravity x mass, whose g is not zero, or at a
     /// share >= +0), and nine in ten candidates of a flowing drum do not touch.
     pair_active: Vec<bool>,
