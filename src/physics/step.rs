@@ -262,9 +262,10 @@ pub struct Workspace {
     pair_slot: Vec<u32>,
     /// Whether the pair interacts (touching or bridged) this step (pass 3).
     /// The force of the others would be exactly zero, so the gather and the
-    /// sums skip them (they have no `pair_slot`): adding a zero changes no sum that does not hold -0 (and no sum
-    /// here does: they start at gravity x mass, whose g is not zero, or at a
-    /// share >= +0), and nine in ten candidates of a flowing drum do not touch.
+    /// sums skip them (they have no `pair_slot`): adding a zero changes no
+    /// sum that does not hold -0 (and no sum here does: they start at
+    /// gravity x mass, whose g is not zero, or at a share >= +0), and nine
+    /// in ten candidates of a flowing drum do not touch.
     pair_active: Vec<bool>,
     /// Pair history after this step (committed in pass 5).
     pair_next: Vec<PairHistory>,
