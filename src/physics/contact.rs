@@ -449,6 +449,17 @@ impl ContactModel {
         self.wet.as_ref().map(|w| &w[self.kind(a, b)])
     }
 
+    /// The wet-pair laws of a pair of particles (classes `a`, `b`): only
+    /// when both are wet (`Particles::wet`) and a liquid is configured.
+    #[inline(always)]
+    pub fn wet_between(&self, (a, wet_a): (u8, bool), (b, wet_b): (u8, bool)) -> Option<&WetPair> {
+        if wet_a && wet_b {
+            self.wet_pair(a, b)
+        } else {
+            None
+        }
+    }
+
     /// Rupture distance per class pair (zero when dry): the reach the
     /// neighbour list must cover for wet pairs [m].
     pub fn reach(&self) -> Vec<f64> {

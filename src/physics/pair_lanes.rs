@@ -38,7 +38,7 @@ type Lanes3 = [Lane; 3];
 
 /// The coefficients of a dry linear contact as pass 3 applies them
 /// (unscaled, under one damping treatment), and its constant stability shares.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct DryLinear {
     /// Normal spring k_n [N/m].
     pub k_n: f64,

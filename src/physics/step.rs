@@ -252,21 +252,23 @@ pub struct Workspace {
     /// Force of each interacting candidate pair (pass 3; rescaled in pass 5),
     /// at its `pair_slot`; stale elsewhere.
     pair_force: Vec<PairForce>,
-    /// Where the forces and shares of an interacting pair are kept
-    /// ([`NO_SLOT`] for the others): the pairs of pass-3 chunk c that
+    /// Where the forces and shares of a pair that interacts this step
+    /// (touching or bridged; pass 3) are kept, [`NO_SLOT`] for the others,
+    /// which is how every later pass tells them apart: the pairs of pass-3 chunk c that
     /// interact fill the slots from c x [`PAIR_CHUNK`] on, in the order
     /// pass 3 evaluates them, so the one in ten that interact lie together.
     /// Spread over the slots of every candidate, the gather's reads missed
     /// the cache; packed, they fit it. The slots depend on the chunks
     /// alone, never on the threads, and a value's slot changes none of its bits.
+    /// The force of a pair without a slot would be exactly zero, so the
+    /// gather and the sums skip it: adding a zero changes no sum that does
+    /// not hold -0 (and no sum here does: they start at gravity x mass,
+    /// whose g is not zero, or at a share >= +0), and nine in ten
+    /// candidates of a flowing drum do not touch.
     pair_slot: Vec<u32>,
-    /// Whether the pair interacts (touching or bridged) this step (pass 3).
-    /// The force of the others would be exactly zero, so the gather and the
-    /// sums skip them (they have no `pair_slot`): adding a zero changes no
-    /// sum that does not hold -0 (and no sum here does: they start at
-    /// gravity x mass, whose g is not zero, or at a share >= +0), and nine
-    /// in ten candidates of a flowing drum do not touch.
-    pair_active: Vec<bool>,
+    /// Per class pair, `pair_lanes`' coefficients under the current
+    /// treatment where the kernel serves (refilled by pass 3 in place).
+    lane_laws: Vec<Option<DryLinear>>,
     /// Pair history after this step (committed in pass 5).
     pair_next: Vec<PairHistory>,
     /// Each interacting pair's stability share (pass 3), at its
@@ -470,10 +472,7 @@ fn pair_at(
     };
     let (a, b) = (p.class[i], p.class[j]);
     let kind = model.kind(a, b);
-    let wet = match &model.wet {
-        Some(w) if p.wet[i] && p.wet[j] => Some(&w[kind]),
-        _ => None,
-    };
+    let wet = model.wet_between((a, p.wet[i]), (b, p.wet[j]));
     Some(evaluate(
         &model.pairs[kind],
         wet,
@@ -574,7 +573,6 @@ struct PairChunk<'a, const SPLIT: bool> {
     lane_laws: &'a [Option<DryLinear>],
     pairs: &'a [[u32; 2]],
     hist: &'a [PairHistory],
-    active: &'a mut [bool],
     /// The chunk's pair slots (`Workspace::pair_slot`); the first slot of
     /// the chunk is `first_slot`, and `filled` are taken.
     slot: &'a mut [u32],
@@ -595,7 +593,6 @@ impl<const SPLIT: bool> PairChunk<'_, SPLIT> {
     fn take_slot(&mut self, k: usize) -> usize {
         let m = self.filled;
         self.filled += 1;
-        self.active[k] = true;
         self.slot[k] = self.first_slot + m as u32;
         m
     }
@@ -627,18 +624,31 @@ impl<const SPLIT: bool> PairChunk<'_, SPLIT> {
         self.counts.1 |= r.bridge != self.hist[k].bridge;
     }
 
-    /// The first `waiting` pairs of `batch` through `pair_lanes` (dry,
-    /// unbridged, with a lane law); a short batch is padded with its first
-    /// pair, computed again and not written. A lane that does not touch
-    /// after all goes the scalar way.
-    fn lanes(&mut self, batch: &[usize; LANES], waiting: usize) {
-        let ks: [usize; LANES] = std::array::from_fn(|l| batch[if l < waiting { l } else { 0 }]);
+    /// The lane law of listed pair `k`, if it goes through `pair_lanes`:
+    /// dry (no liquid between them), unbridged, of a law the kernel serves.
+    fn lane_law(&self, k: usize) -> Option<DryLinear> {
+        let [i, j] = self.pairs[k].map(|x| x as usize);
+        let p = self.p;
+        let dry = self
+            .model
+            .wet_between((p.class[i], p.wet[i]), (p.class[j], p.wet[j]))
+            .is_none();
+        if !dry || self.hist[k].bridge {
+            return None;
+        }
+        self.lane_laws[self.model.kind(p.class[i], p.class[j])]
+    }
+
+    /// The first `waiting` pairs of `batch` (pair, its lane law) through
+    /// `pair_lanes`; a short batch is padded with its first pair, computed
+    /// again and not written. A lane that does not touch after all goes
+    /// the scalar way.
+    fn lanes(&mut self, batch: &[(usize, DryLinear); LANES], waiting: usize) {
+        let lane = |l: usize| batch[if l < waiting { l } else { 0 }];
+        let ks: [usize; LANES] = std::array::from_fn(|l| lane(l).0);
+        let laws: [DryLinear; LANES] = std::array::from_fn(|l| lane(l).1);
         let i = ks.map(|k| self.pairs[k][0] as usize);
         let j = ks.map(|k| self.pairs[k][1] as usize);
-        let class = &self.p.class;
-        let laws: [DryLinear; LANES] = std::array::from_fn(|l| {
-            self.lane_laws[self.model.kind(class[i[l]], class[j[l]])].expect("a lane law")
-        });
         let springs = ks.map(|k| self.hist[k].spring);
         let out = pair_lanes::dry_linear(self.p, i, j, &laws, springs, self.model.dt);
         for l in 0..waiting {
@@ -1076,7 +1086,6 @@ impl Engine {
         let np = state.contacts.pairs.len();
         let work = &mut self.work;
         work.pair_force.resize(np, PairForce::default());
-        work.pair_active.resize(np, false);
         work.pair_slot.resize(np, NO_SLOT);
         work.pair_next.resize(np, PairHistory::default());
         work.pair_share.resize(np, 0.0);
@@ -1103,34 +1112,33 @@ impl Engine {
         let p = &state.particles;
         let contacts = &state.contacts;
         let work = &mut self.work;
-        let dt = model.dt;
         // Per class pair, the lanes' coefficients where they serve (pass 3
-        // is always unscaled).
-        let lane_laws: Vec<Option<DryLinear>> = model
-            .pairs
-            .iter()
-            .map(|law| DryLinear::of(law, dt, treatment))
-            .collect();
+        // is always unscaled); refilled in place, as the treatment can change.
+        work.lane_laws.clear();
+        work.lane_laws.extend(
+            model
+                .pairs
+                .iter()
+                .map(|law| DryLinear::of(law, model.dt, treatment)),
+        );
+        let lane_laws = &work.lane_laws[..];
         let any_lanes = lane_laws.iter().any(Option::is_some);
-        let (wet, class) = (&p.wet[..], &p.class[..]);
-        let dry_model = model.wet.is_none();
         contacts
             .pairs
             .par_chunks(PAIR_CHUNK)
             .zip(contacts.history.par_chunks(PAIR_CHUNK))
             .zip(work.pair_force.par_chunks_mut(PAIR_CHUNK))
-            .zip(work.pair_active.par_chunks_mut(PAIR_CHUNK))
             .zip(work.pair_slot.par_chunks_mut(PAIR_CHUNK))
             .zip(work.pair_next.par_chunks_mut(PAIR_CHUNK))
             .zip(work.pair_share.par_chunks_mut(PAIR_CHUNK))
             .zip(work.pair_spring_share.par_chunks_mut(PAIR_CHUNK))
             .enumerate()
             .map(
-                |(c, (((((((pairs, hist), force), active), slot), next), share), spring))| {
+                |(c, ((((((pairs, hist), force), slot), next), share), spring))| {
                     // (Every chunk as long as `pairs`, so that no index below
                     // needs its own bounds check.)
                     let n = pairs.len();
-                    let (hist, force, active) = (&hist[..n], &mut force[..n], &mut active[..n]);
+                    let (hist, force) = (&hist[..n], &mut force[..n]);
                     let (next, share, slot) = (&mut next[..n], &mut share[..n], &mut slot[..n]);
                     let spring = &mut spring[..n];
                     // First the pairs that may interact, listed (without a
@@ -1151,7 +1159,6 @@ impl Engine {
                         let out_of_reach = d.norm_squared() >= rsum * rsum;
                         listed[count % PAIR_CHUNK] = k as u16;
                         count += usize::from(!out_of_reach | hist[k].bridge);
-                        active[k] = false;
                         slot[k] = NO_SLOT;
                         next[k] = PairHistory::default();
                     }
@@ -1159,10 +1166,9 @@ impl Engine {
                         model,
                         p,
                         treatment,
-                        lane_laws: &lane_laws,
+                        lane_laws,
                         pairs,
                         hist,
-                        active,
                         slot,
                         first_slot: (c * PAIR_CHUNK) as u32,
                         filled: 0,
@@ -1173,21 +1179,15 @@ impl Engine {
                         counts: (0, false),
                     };
                     // The lanes' pairs wait in `batch` until it is full.
-                    let mut batch = [0usize; LANES];
+                    let mut batch = [(0, DryLinear::default()); LANES];
                     let mut waiting = 0;
                     for &k in &listed[..count] {
                         let k = usize::from(k);
-                        let [i, j] = pairs[k];
-                        let (i, j) = (i as usize, j as usize);
-                        let in_lanes = any_lanes
-                            && !hist[k].bridge
-                            && (dry_model || !(wet[i] && wet[j]))
-                            && lane_laws[model.kind(class[i], class[j])].is_some();
-                        if !in_lanes {
+                        let Some(law) = any_lanes.then(|| chunk.lane_law(k)).flatten() else {
                             chunk.one(k);
                             continue;
-                        }
-                        batch[waiting] = k;
+                        };
+                        batch[waiting] = (k, law);
                         waiting += 1;
                         if waiting == LANES {
                             chunk.lanes(&batch, waiting);
@@ -1315,7 +1315,7 @@ impl Engine {
         }
         let model = &self.model;
         let treatment = self.damping_treatment;
-        let (factors, active) = (&work.guard_factor[..], &work.pair_active[..]);
+        let factors = &work.guard_factor[..];
         let slots = &work.pair_slot[..];
         let inputs = &*p;
         contacts
@@ -1324,20 +1324,19 @@ impl Engine {
             .zip(contacts.history.par_chunks_mut(PAIR_CHUNK))
             .zip(work.pair_force.par_chunks_mut(PAIR_CHUNK))
             .zip(work.pair_next.par_chunks(PAIR_CHUNK))
-            .zip(active.par_chunks(PAIR_CHUNK))
             .zip(slots.par_chunks(PAIR_CHUNK))
             .enumerate()
-            .map(|(c, (((((pairs, hist), force), next), active), slots))| {
+            .map(|(c, ((((pairs, hist), force), next), slots))| {
                 let n = pairs.len();
                 let (hist, force) = (&mut hist[..n], &mut force[..n]);
-                let (next, active, slots) = (&next[..n], &active[..n], &slots[..n]);
+                let (next, slots) = (&next[..n], &slots[..n]);
                 // (A slot of this chunk, less its first.)
                 let local = |k: usize| (slots[k] as usize) - c * PAIR_CHUNK;
                 let mut acted = GuardActed::NOTHING;
                 for k in 0..n {
                     // A pair out of reach stays so whatever its scale: its
                     // zero result (and fresh history) is kept.
-                    if !active[k] {
+                    if slots[k] == NO_SLOT {
                         hist[k] = next[k];
                         continue;
                     }
@@ -1497,7 +1496,6 @@ impl Engine {
             &self.model,
             p,
             &contacts.pairs,
-            &work.pair_active,
             &mut contacts.history,
             &mut work.pair_force,
             &work.pair_slot,
@@ -1582,10 +1580,7 @@ impl Engine {
         };
         let m = &self.model;
         let kind = m.kind(p.class[i], p.class[j]);
-        let wet = match &m.wet {
-            Some(w) if p.wet[i] && p.wet[j] => Some(&w[kind]),
-            _ => None,
-        };
+        let wet = m.wet_between((p.class[i], p.wet[i]), (p.class[j], p.wet[j]));
         let stable = self.damping_treatment == DampingTreatment::Stable;
         let factors = &self.work.guard_factor;
         let scale = if stable {
@@ -1608,6 +1603,89 @@ impl Engine {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Pass 3 sends each pair one of two ways (four at a time through
+    /// `pair_lanes`, or one by one through `pair_at`); either way every
+    /// pair must get the bits `pair_at` gives it: whether it interacts, its
+    /// force, next history and shares. Checked on the committed flowing
+    /// bench drum (dry, stable treatment) and on a wetted `paper` state
+    /// (wet and dry pairs, bridges), under the dashpot sweep and the stable
+    /// treatment.
+    #[test]
+    fn pass_three_gives_every_pair_the_bits_of_pair_at() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let cases = [
+            (
+                "validation/reference/drum/bench_liggghts_seed1_rot1.5.h5",
+                vec![DampingTreatment::Stable],
+            ),
+            (
+                "validation/convergence/state/guard-dashpot_sweep/s3_dt7.518102e-09.h5",
+                vec![DampingTreatment::Swept, DampingTreatment::Stable],
+            ),
+        ];
+        for (file, treatments) in cases {
+            let ckpt = crate::io::checkpoint::read(&root.join(file)).expect(file);
+            let mut plan = crate::simulation::Plan::resume(ckpt);
+            plan.stop = crate::simulation::Stop::MoreRotations(1.0);
+            let mut run = crate::simulation::Run::prepare(plan).expect(file);
+            run.sim.run_steps(3).expect(file);
+            let (engine, state) = (&mut run.sim.engine, &run.sim.state);
+            for treatment in treatments {
+                engine.damping_treatment = treatment;
+                let _ = engine.pair_forces(state);
+                let (p, work) = (&state.particles, &engine.work);
+                let (mut interacting, mut laned) = (0, 0);
+                for (k, &[i, j]) in state.contacts.pairs.iter().enumerate() {
+                    let (i, j) = (i as usize, j as usize);
+                    let hist = &state.contacts.history[k];
+                    let want = pair_at(
+                        &engine.model,
+                        p,
+                        i,
+                        j,
+                        hist,
+                        GuardScale::UNSCALED,
+                        treatment,
+                    );
+                    let slot = work.pair_slot[k];
+                    let Some(want) = want else {
+                        assert_eq!(slot, NO_SLOT, "{file}: pair {k}");
+                        assert_eq!(work.pair_next[k].spring, Vec3::zeros());
+                        continue;
+                    };
+                    assert_ne!(slot, NO_SLOT, "{file}: pair {k}");
+                    let slot = slot as usize;
+                    let bits = |v: Vec3| v.map(f64::to_bits);
+                    let got = &work.pair_force[slot];
+                    assert_eq!(bits(got.force), bits(want.force.force), "{file}: pair {k}");
+                    assert_eq!(bits(got.n_cross_ft), bits(want.force.n_cross_ft));
+                    let next = work.pair_next[k];
+                    assert_eq!(bits(next.spring), bits(want.spring), "{file}: pair {k}");
+                    assert_eq!(next.bridge, want.bridge);
+                    assert_eq!(work.pair_share[slot].to_bits(), want.share.to_bits());
+                    interacting += 1;
+                    let kind = engine.model.kind(p.class[i], p.class[j]);
+                    laned += usize::from(
+                        work.lane_laws[kind].is_some()
+                            && !hist.bridge
+                            && !(p.wet[i] && p.wet[j] && engine.model.wet.is_some()),
+                    );
+                }
+                // The lanes took most pairs; in the wetted state the bridged
+                // wet pairs went one by one.
+                assert!(
+                    laned > 100,
+                    "{file}: {laned} of {interacting} through the lanes"
+                );
+                let wet = engine.model.wet.is_some();
+                assert!(
+                    !wet || interacting > laned + 100,
+                    "{file}: {laned} of {interacting}"
+                );
+            }
+        }
+    }
 
     /// Chunk boundaries must not move with the thread count (determinism
     /// contract: reductions over fixed chunks).

@@ -75,7 +75,8 @@ impl SweepOrder {
 
 /// Step 2 of the module doc over every interacting pair, in `order`. On
 /// entry `history` holds the trial springs of this step and `forces` the
-/// explicit forces (active pairs, each at its slot `slots[pair]`,
+/// explicit forces (of the interacting pairs, each at its slot
+/// `slots[pair]`, `step::NO_SLOT` for the others:
 /// `step::Workspace::pair_slot`); on return the springs after the Coulomb
 /// cap and the pairs' total forces. `velocity` and `angular_velocity` hold
 /// the half-step velocities and are moved by every visit; the facet
@@ -88,7 +89,6 @@ pub fn sweep_pairs(
     model: &ContactModel,
     p: &Particles,
     pairs: &[[u32; 2]],
-    active: &[bool],
     history: &mut [PairHistory],
     forces: &mut [PairForce],
     slots: &[u32],
@@ -109,7 +109,8 @@ pub fn sweep_pairs(
     };
     for &pair in &order.pairs {
         let pair = pair as usize;
-        if !active[pair] {
+        let slot = slots[pair];
+        if slot == super::step::NO_SLOT {
             continue;
         }
         let [i, j] = pairs[pair];
@@ -123,10 +124,7 @@ pub fn sweep_pairs(
             v_rel: v[i] - v[j] - (w[i] * p.radius[i] + w[j] * p.radius[j]).cross(&n),
         };
         let kind = model.kind(p.class[i], p.class[j]);
-        let wet = match &model.wet {
-            Some(table) if p.wet[i] && p.wet[j] => Some(&table[kind]),
-            _ => None,
-        };
+        let wet = model.wet_between((p.class[i], p.wet[i]), (p.class[j], p.wet[j]));
         let scale = factors[i].min(factors[j]).spring;
         let mut spring = Vec3::zeros();
         let f = swept_correction(
@@ -141,7 +139,7 @@ pub fn sweep_pairs(
         history[pair].spring = spring;
         push(&mut v[i], &mut w[i], i, &f, 1.0);
         push(&mut v[j], &mut w[j], j, &f, -1.0);
-        let total = &mut forces[slots[pair] as usize];
+        let total = &mut forces[slot as usize];
         total.force += f.force;
         total.n_cross_ft += f.n_cross_ft;
     }
