@@ -19,6 +19,10 @@ pub const SECOND: u32 = 1 << 31;
 pub struct PairIndex {
     pub offsets: Vec<u32>,
     pub entries: Vec<u32>,
+    /// The particle of each entry (`owner[q] = i` for every q in
+    /// `offsets[i]..offsets[i + 1]`), so that a pass can visit a chunk's
+    /// entries in one flat loop and still know whose they are.
+    pub owner: Vec<u32>,
 }
 
 #[derive(Debug, Clone)]
@@ -296,7 +300,15 @@ pub fn build_index(n: usize, pairs: &[[u32; 2]], id: &[u32]) -> PairIndex {
         .with_min_len(1024)
         .zip(&keyed)
         .for_each(|(e, &k)| *e = k as u32);
-    PairIndex { offsets, entries }
+    let mut owner = vec![0u32; entries.len()];
+    for i in 0..n {
+        owner[offsets[i] as usize..offsets[i + 1] as usize].fill(i as u32);
+    }
+    PairIndex {
+        offsets,
+        entries,
+        owner,
+    }
 }
 
 /// Runs `job` on every segment `data[bounds[k]..bounds[k + 1]]` in parallel;

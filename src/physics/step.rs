@@ -304,6 +304,9 @@ pub struct Workspace {
     /// the half-step ones before it), read by the facet visits of pass 6.
     sweep_velocity: Vec<Vec3>,
     sweep_angular_velocity: Vec<Vec3>,
+    /// Pass 6's list of each particle chunk's interacting entries (positions
+    /// in `PairIndex::entries`), the room of the fullest chunk per chunk.
+    live_entries: Vec<u32>,
 }
 
 /// Fills `out` with dt/(2 m) and dt/(2 I) of every particle
@@ -1396,6 +1399,14 @@ impl Engine {
         work.sweep_velocity.resize(n, Vec3::zeros());
         work.sweep_angular_velocity.resize(n, Vec3::zeros());
         let chunk = chunk_len(n);
+        // Room for each chunk's interacting entries (`Workspace::live_entries`).
+        let room = (0..n.div_ceil(chunk))
+            .map(|c| index.offsets[((c + 1) * chunk).min(n)] - index.offsets[c * chunk])
+            .max()
+            .unwrap_or(0) as usize;
+        work.live_entries
+            .resize(room.max(1) * n.div_ceil(chunk).max(1), 0);
+        let room = room.max(1);
         p.force
             .par_chunks_mut(chunk)
             .zip(p.torque.par_chunks_mut(chunk))
@@ -1405,9 +1416,13 @@ impl Engine {
             .zip(work.wall_history_count.par_chunks_mut(chunk))
             .zip(work.sweep_velocity.par_chunks_mut(chunk))
             .zip(work.sweep_angular_velocity.par_chunks_mut(chunk))
+            .zip(work.live_entries.par_chunks_mut(room))
             .enumerate()
             .for_each(
-                |(c, (((((((fs, ts), vs), ws), wall_hists), history_counts), svs), sws))| {
+                |(
+                    c,
+                    ((((((((fs, ts), vs), ws), wall_hists), history_counts), svs), sws), live),
+                )| {
                     // This chunk's particles, every slice of the same length,
                     // so that the loop needs no bounds checks.
                     let (first, len) = (c * chunk, fs.len());
@@ -1418,23 +1433,39 @@ impl Engine {
                     let (hits, hit_counts) =
                         (&wall_hits[range.clone()], &wall_hit_count[range.clone()]);
                     let factors = &factors[range];
-                    let offsets = &index.offsets[first..first + len + 1];
                     let (ts, vs, ws) = (&mut ts[..len], &mut vs[..len], &mut ws[..len]);
                     let (wall_hists, history_counts) =
                         (&mut wall_hists[..len], &mut history_counts[..len]);
+                    // The chunk's entries that interact (one in ten), in
+                    // entry order, listed in one loop without a branch: a
+                    // loop per particle mispredicted its exit and the test
+                    // of almost every interacting entry.
+                    let entries =
+                        index.offsets[first] as usize..index.offsets[first + len] as usize;
+                    let mut count = 0;
+                    for q in entries {
+                        let slot = slots[(index.entries[q] & !SECOND) as usize];
+                        live[count] = q as u32;
+                        count += usize::from(slot != NO_SLOT);
+                    }
+                    // Per particle: gravity, then its pairs' forces in entry
+                    // order (the live entries keep it), so that each sum is
+                    // the one a loop over the particle's entries would make.
                     for k in 0..len {
-                        let mut force = gravity * m[k];
-                        let mut torque = Vec3::zeros();
-                        for &e in &index.entries[offsets[k] as usize..offsets[k + 1] as usize] {
-                            let slot = slots[(e & !SECOND) as usize];
-                            if slot == NO_SLOT {
-                                continue;
-                            }
-                            let pf = &buffer[slot as usize];
-                            // +f on the pair's first particle, -f on its second.
-                            force += negated_if(pf.force, e & SECOND != 0);
-                            torque -= pf.n_cross_ft * r[k];
-                        }
+                        fs[k] = gravity * m[k];
+                        ts[k] = Vec3::zeros();
+                    }
+                    for &q in &live[..count] {
+                        let (e, k) = (
+                            index.entries[q as usize],
+                            index.owner[q as usize] as usize - first,
+                        );
+                        let pf = &buffer[slots[(e & !SECOND) as usize] as usize];
+                        // +f on the pair's first particle, -f on its second.
+                        fs[k] += negated_if(pf.force, e & SECOND != 0);
+                        ts[k] -= pf.n_cross_ft * r[k];
+                    }
+                    for k in 0..len {
                         let hit_count = hit_counts[k] as usize;
                         if hit_count > 0 || history_counts[k] > 0 {
                             let scale = if stable {
@@ -1454,16 +1485,14 @@ impl Engine {
                                 scale,
                                 &hits[k][..hit_count],
                                 &mut wall_hists[k],
-                                (&mut force, &mut torque),
+                                (&mut fs[k], &mut ts[k]),
                                 sweep,
                             );
                         }
-                        fs[k] = force;
-                        ts[k] = torque;
                         if kick {
                             let [over_m, over_inertia] = half_kick[k];
-                            vs[k] += force * over_m;
-                            ws[k] += torque * over_inertia;
+                            vs[k] += fs[k] * over_m;
+                            ws[k] += ts[k] * over_inertia;
                         }
                     }
                 },
