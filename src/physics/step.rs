@@ -266,6 +266,10 @@ pub struct Workspace {
     /// whose g is not zero, or at a share >= +0), and nine in ten
     /// candidates of a flowing drum do not touch.
     pair_slot: Vec<u32>,
+    /// One bit per candidate pair, set where it has a slot (pass 3), so
+    /// that pass 6 lists the interacting entries from a few kB that stay
+    /// in the core's first cache rather than from the slots.
+    pair_interacts: Vec<u64>,
     /// Per class pair, `pair_lanes`' coefficients under the current
     /// treatment where the kernel serves (refilled by pass 3 in place).
     lane_laws: Vec<Option<DryLinear>>,
@@ -579,6 +583,8 @@ struct PairChunk<'a, const SPLIT: bool> {
     /// The chunk's pair slots (`Workspace::pair_slot`); the first slot of
     /// the chunk is `first_slot`, and `filled` are taken.
     slot: &'a mut [u32],
+    /// The chunk's words of `Workspace::pair_interacts`, cleared first.
+    interacts: &'a mut [u64],
     first_slot: u32,
     filled: usize,
     /// Indexed by slot, less `first_slot`.
@@ -597,6 +603,7 @@ impl<const SPLIT: bool> PairChunk<'_, SPLIT> {
         let m = self.filled;
         self.filled += 1;
         self.slot[k] = self.first_slot + m as u32;
+        self.interacts[k / 64] |= 1 << (k % 64);
         m
     }
 
@@ -1090,6 +1097,8 @@ impl Engine {
         let work = &mut self.work;
         work.pair_force.resize(np, PairForce::default());
         work.pair_slot.resize(np, NO_SLOT);
+        work.pair_interacts
+            .resize(np.div_ceil(PAIR_CHUNK) * (PAIR_CHUNK / 64), 0);
         work.pair_next.resize(np, PairHistory::default());
         work.pair_share.resize(np, 0.0);
         // (Sized always, so that the chunks zip; written only when split.)
@@ -1132,18 +1141,20 @@ impl Engine {
             .zip(contacts.history.par_chunks(PAIR_CHUNK))
             .zip(work.pair_force.par_chunks_mut(PAIR_CHUNK))
             .zip(work.pair_slot.par_chunks_mut(PAIR_CHUNK))
+            .zip(work.pair_interacts.par_chunks_mut(PAIR_CHUNK / 64))
             .zip(work.pair_next.par_chunks_mut(PAIR_CHUNK))
             .zip(work.pair_share.par_chunks_mut(PAIR_CHUNK))
             .zip(work.pair_spring_share.par_chunks_mut(PAIR_CHUNK))
             .enumerate()
             .map(
-                |(c, ((((((pairs, hist), force), slot), next), share), spring))| {
+                |(c, (((((((pairs, hist), force), slot), interacts), next), share), spring))| {
                     // (Every chunk as long as `pairs`, so that no index below
                     // needs its own bounds check.)
                     let n = pairs.len();
                     let (hist, force) = (&hist[..n], &mut force[..n]);
                     let (next, share, slot) = (&mut next[..n], &mut share[..n], &mut slot[..n]);
                     let spring = &mut spring[..n];
+                    interacts.fill(0);
                     // First the pairs that may interact, listed (without a
                     // branch) so that the lanes can take them four at a
                     // time: touching (not out of reach by `pair_at`'s test,
@@ -1173,6 +1184,7 @@ impl Engine {
                         pairs,
                         hist,
                         slot,
+                        interacts,
                         first_slot: (c * PAIR_CHUNK) as u32,
                         filled: 0,
                         force,
@@ -1380,7 +1392,7 @@ impl Engine {
         let work = &mut self.work;
         let factors = &work.guard_factor[..];
         let buffer = &work.pair_force[..];
-        let slots = &work.pair_slot[..];
+        let (slots, interacts) = (&work.pair_slot[..], &work.pair_interacts[..]);
         let (wall_hits, wall_hit_count) = (&work.wall_hits[..], &work.wall_hit_count[..]);
         let facet_contacts = FacetContacts {
             rot,
@@ -1444,9 +1456,9 @@ impl Engine {
                         index.offsets[first] as usize..index.offsets[first + len] as usize;
                     let mut count = 0;
                     for q in entries {
-                        let slot = slots[(index.entries[q] & !SECOND) as usize];
+                        let k = (index.entries[q] & !SECOND) as usize;
                         live[count] = q as u32;
-                        count += usize::from(slot != NO_SLOT);
+                        count += ((interacts[k / 64] >> (k % 64)) & 1) as usize;
                     }
                     // Per particle: gravity, then its pairs' forces in entry
                     // order (the live entries keep it), so that each sum is
@@ -1678,6 +1690,9 @@ mod tests {
                         treatment,
                     );
                     let slot = work.pair_slot[k];
+                    // The interaction bit says what the slot says.
+                    let bit = (work.pair_interacts[k / 64] >> (k % 64)) & 1;
+                    assert_eq!(bit == 1, slot != NO_SLOT, "{file}: pair {k}'s bit");
                     let Some(want) = want else {
                         assert_eq!(slot, NO_SLOT, "{file}: pair {k}");
                         assert_eq!(work.pair_next[k].spring, Vec3::zeros());
