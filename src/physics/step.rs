@@ -10,8 +10,9 @@
 //!    candidate pairs rebuilt, pair history carried over by particle ids;
 //! 3. [`Engine::pair_forces`]: for every candidate pair whether it interacts
 //!    (touches, or held a bridge), and the force of those that do, unscaled,
-//!    into their own slots of the pair buffer (history read, not written);
-//!    dry linear contacts four at a time (`pair_lanes`, the same bits);
+//!    into their own slots of the pair buffer (history read, not written),
+//!    and a bit per interacting pair; dry linear contacts four at a time
+//!    (`pair_lanes`, the same bits);
 //! 4. [`Engine::stability_sums`]: per particle at risk, its stability sum s_i
 //!    and guard factors (`damping.rs`); whether any exceeds the limit (skipped
 //!    when no particle is at risk);
@@ -20,7 +21,10 @@
 //! 6. [`Engine::gather_walls_and_kick`]: per particle, gravity + its pairs'
 //!    slots summed in pair order (its partners' ids ascending; the pairs that
 //!    do not interact skipped, their force being zero) + its facet contacts,
-//!    then the second half kick.
+//!    then the second half kick. Each chunk first lists its interacting
+//!    entries in one loop without a branch (from pass 3's bit per pair) and
+//!    adds them to their particles in that order, the sums of a loop per
+//!    particle.
 //!
 //! Under the `dashpot_sweep` guard ([`DampingTreatment::Swept`]) passes 3-5
 //! leave the dashpots out (springs and capillary forces from the half-step
