@@ -8,8 +8,9 @@ this script runs the two builds back to back in each round (their order
 alternating from round to round, so neither always goes first), takes the
 ratio B/A of every pass in that round, and prints the median and range of
 those ratios. It is how the changes of 2026-12-24 were measured (README,
-Speed). A change it shows should still be confirmed by a sitting
-(benches/peers/sitting.sh) before a figure against the peers is claimed.
+Speed; benches/SPEED_LOG.md). A change it shows should still be confirmed
+by a sitting (benches/peers/sitting.sh) before a figure against the peers is
+claimed.
 
     benches/paired.py [--rounds N] [--steps N] [--threads T] [--from CKPT]
                       [--pause PATTERN] BINARY_A BINARY_B [-- BENCH_ARGS...]
