@@ -23,6 +23,9 @@ pub struct PairIndex {
     /// `offsets[i]..offsets[i + 1]`), so that a pass can visit a chunk's
     /// entries in one flat loop and still know whose they are.
     pub owner: Vec<u32>,
+    /// Where each pair's two entries are: `[q_i, q_j]`, its entry in its
+    /// first particle's list and in its second's.
+    pub pair_entries: Vec<[u32; 2]>,
 }
 
 #[derive(Debug, Clone)]
@@ -304,10 +307,15 @@ pub fn build_index(n: usize, pairs: &[[u32; 2]], id: &[u32]) -> PairIndex {
     for i in 0..n {
         owner[offsets[i] as usize..offsets[i + 1] as usize].fill(i as u32);
     }
+    let mut pair_entries = vec![[0u32; 2]; pairs.len()];
+    for (q, &e) in entries.iter().enumerate() {
+        pair_entries[(e & !SECOND) as usize][usize::from(e & SECOND != 0)] = q as u32;
+    }
     PairIndex {
         offsets,
         entries,
         owner,
+        pair_entries,
     }
 }
 
@@ -426,6 +434,15 @@ mod tests {
                 partners.windows(2).all(|w| w[0] < w[1]),
                 "particle {i}: {partners:?}"
             );
+        }
+        // Each entry's owner, and each pair's two entries.
+        for i in 0..n {
+            let own = &index.owner[index.offsets[i] as usize..index.offsets[i + 1] as usize];
+            assert!(own.iter().all(|&o| o as usize == i), "particle {i}");
+        }
+        for (k, &[q_i, q_j]) in index.pair_entries.iter().enumerate() {
+            assert_eq!(index.entries[q_i as usize], k as u32);
+            assert_eq!(index.entries[q_j as usize], k as u32 | SECOND);
         }
     }
 

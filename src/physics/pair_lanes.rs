@@ -114,10 +114,27 @@ pub struct LaneResult {
     pub spring: Vec3,
 }
 
+/// The lanes `[f(0), .., f(LANES - 1)]`, written out rather than through
+/// `std::array::from_fn`: whether LLVM inlined `from_fn` here, and so
+/// whether it turned the lanes into packed instructions, changed with
+/// unrelated code elsewhere in the crate (pair forces up to 10 % slower).
+#[inline(always)]
+fn lanes_of<T>(mut f: impl FnMut(usize) -> T) -> [T; LANES] {
+    [f(0), f(1), f(2), f(3)]
+}
+
+/// The three components `[f(0), f(1), f(2)]` (see [`lanes_of`]).
+#[inline(always)]
+fn components(mut f: impl FnMut(usize) -> Lane) -> Lanes3 {
+    [f(0), f(1), f(2)]
+}
+
 #[inline(always)]
 fn lane(f: impl FnMut(usize) -> f64) -> Lane {
-    std::array::from_fn(f)
+    lanes_of(f)
 }
+
+const _: () = assert!(LANES == 4, "lanes_of writes out four lanes");
 
 #[inline(always)]
 fn add(a: Lane, b: Lane) -> Lane {
@@ -153,12 +170,12 @@ fn v_scale(a: Lanes3, s: Lane) -> Lanes3 {
 /// a / s, componentwise (nalgebra's vector over scalar).
 #[inline(always)]
 fn v_div(a: Lanes3, s: Lane) -> Lanes3 {
-    a.map(|c| lane(|l| c[l] / s[l]))
+    components(|c| lane(|l| a[c][l] / s[l]))
 }
 
 #[inline(always)]
 fn v_neg(a: Lanes3) -> Lanes3 {
-    a.map(|c| lane(|l| -c[l]))
+    components(|c| lane(|l| -a[c][l]))
 }
 
 /// (a_x b_x + a_y b_y) + a_z b_z: nalgebra's order for 3-vectors.
@@ -179,12 +196,12 @@ fn cross(a: Lanes3, b: Lanes3) -> Lanes3 {
 
 #[inline(always)]
 fn select(mask: [bool; LANES], a: Lanes3, b: Lanes3) -> Lanes3 {
-    std::array::from_fn(|c| lane(|l| if mask[l] { a[c][l] } else { b[c][l] }))
+    components(|c| lane(|l| if mask[l] { a[c][l] } else { b[c][l] }))
 }
 
 #[inline(always)]
 fn gather(v: &[Vec3], at: [usize; LANES]) -> Lanes3 {
-    std::array::from_fn(|c| lane(|l| v[at[l]][c]))
+    components(|c| lane(|l| v[at[l]][c]))
 }
 
 #[inline(always)]
@@ -208,7 +225,8 @@ pub fn dry_linear(
     let (ri, rj) = (lane(|l| p.radius[i[l]]), lane(|l| p.radius[j[l]]));
     let d = v_sub(gather(&p.position, i), gather(&p.position, j));
     let rsum = add(ri, rj);
-    let dist = dot(d, d).map(f64::sqrt);
+    let d2 = dot(d, d);
+    let dist = lane(|l| d2[l].sqrt());
     let n = v_div(d, dist);
     let gap = sub(dist, rsum);
     let spin = v_add(
@@ -237,7 +255,7 @@ pub fn dry_linear(
             f64::INFINITY
         }
     });
-    let old: Lanes3 = std::array::from_fn(|c| lane(|l| springs[l][c]));
+    let old: Lanes3 = components(|c| lane(|l| springs[l][c]));
     // `rotate_into_tangent_plane`: kept where its normal part is zero, else
     // projected and rescaled to its length (unless the projection is zero).
     let along = dot(old, n);
@@ -246,23 +264,23 @@ pub fn dry_linear(
     let p2 = dot(projected, projected);
     let rescaled = v_scale(projected, lane(|l| (len2[l] / p2[l]).sqrt()));
     let rotated = select(
-        along.map(|s| s == 0.0),
+        lanes_of(|l| along[l] == 0.0),
         old,
-        select(p2.map(|s| s > 0.0), rescaled, projected),
+        select(lanes_of(|l| p2[l] > 0.0), rescaled, projected),
     );
     let trial = v_add(rotated, v_scale(v_t, [dt; LANES]));
     // `coulomb_capped`.
     let damping = v_scale(v_t, c_t);
     let f = v_sub(v_neg(v_scale(trial, k_t)), damping);
     let f2 = dot(f, f);
-    let sliding: [bool; LANES] = std::array::from_fn(|l| f2[l] > limit[l] * limit[l]);
+    let sliding: [bool; LANES] = lanes_of(|l| f2[l] > limit[l] * limit[l]);
     let capped = v_scale(f, lane(|l| limit[l] / f2[l].sqrt()));
     let reset = v_div(v_neg(v_add(capped, damping)), k_t);
     let f_t = select(sliding, capped, f);
     let spring = select(sliding, reset, trial);
     let force = v_add(v_scale(n, f_n), f_t);
     let n_cross_ft = cross(n, f_t);
-    std::array::from_fn(|l| LaneResult {
+    lanes_of(|l| LaneResult {
         touching: gap[l] < 0.0,
         force: PairForce {
             force: Vec3::new(force[0][l], force[1][l], force[2][l]),

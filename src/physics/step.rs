@@ -21,10 +21,10 @@
 //! 6. [`Engine::gather_walls_and_kick`]: per particle, gravity + its pairs'
 //!    slots summed in pair order (its partners' ids ascending; the pairs that
 //!    do not interact skipped, their force being zero) + its facet contacts,
-//!    then the second half kick. Each chunk first lists its interacting
-//!    entries in one loop without a branch (from pass 3's bit per pair) and
-//!    adds them to their particles in that order, the sums of a loop per
-//!    particle.
+//!    then the second half kick. The entries of the pairs that interact
+//!    (one in ten) are first marked in a bit per entry, from pass 3's bit per
+//!    pair; each chunk then visits its set bits in entry order and adds them
+//!    to their particles, so that every sum is that of a loop per particle.
 //!
 //! Under the `dashpot_sweep` guard ([`DampingTreatment::Swept`]) passes 3-5
 //! leave the dashpots out (springs and capillary forces from the half-step
@@ -270,9 +270,8 @@ pub struct Workspace {
     /// whose g is not zero, or at a share >= +0), and nine in ten
     /// candidates of a flowing drum do not touch.
     pair_slot: Vec<u32>,
-    /// One bit per candidate pair, set where it has a slot (pass 3), so
-    /// that pass 6 lists the interacting entries from a few kB that stay
-    /// in the core's first cache rather than from the slots.
+    /// One bit per candidate pair, set where it has a slot (pass 3), from
+    /// which pass 6 marks the entries of the pairs that interact.
     pair_interacts: Vec<u64>,
     /// Per class pair, `pair_lanes`' coefficients under the current
     /// treatment where the kernel serves (refilled by pass 3 in place).
@@ -312,9 +311,9 @@ pub struct Workspace {
     /// the half-step ones before it), read by the facet visits of pass 6.
     sweep_velocity: Vec<Vec3>,
     sweep_angular_velocity: Vec<Vec3>,
-    /// Pass 6's list of each particle chunk's interacting entries (positions
-    /// in `PairIndex::entries`), the room of the fullest chunk per chunk.
-    live_entries: Vec<u32>,
+    /// Pass 6's bit per entry of `PairIndex::entries`, set at both entries
+    /// of every pair that interacts (from `pair_interacts`).
+    live_entry_bits: Vec<u64>,
 }
 
 /// Fills `out` with dt/(2 m) and dt/(2 I) of every particle
@@ -1415,14 +1414,27 @@ impl Engine {
         work.sweep_velocity.resize(n, Vec3::zeros());
         work.sweep_angular_velocity.resize(n, Vec3::zeros());
         let chunk = chunk_len(n);
-        // Room for each chunk's interacting entries (`Workspace::live_entries`).
-        let room = (0..n.div_ceil(chunk))
-            .map(|c| index.offsets[((c + 1) * chunk).min(n)] - index.offsets[c * chunk])
-            .max()
-            .unwrap_or(0) as usize;
-        work.live_entries
-            .resize(room.max(1) * n.div_ceil(chunk).max(1), 0);
-        let room = room.max(1);
+        // One bit per entry, set at both entries of every interacting pair
+        // (from pass 3's bit per pair), so that each chunk finds its live
+        // entries, in entry order, by the set bits of its entry range. A
+        // serial loop over the few pairs that interact (one in ten; a few
+        // microseconds a step): the entries of one pair lie in any chunks.
+        // Where each chunk scanned all its entries for the live ones, the
+        // gather took 1.3 times as long (`benches/paired.py`, 1 thread).
+        let words = index.entries.len().div_ceil(64);
+        work.live_entry_bits.clear();
+        work.live_entry_bits.resize(words, 0);
+        for (w, &word) in interacts.iter().enumerate() {
+            let mut bits = word;
+            while bits != 0 {
+                let k = w * 64 + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                for q in index.pair_entries[k] {
+                    work.live_entry_bits[q as usize / 64] |= 1 << (q % 64);
+                }
+            }
+        }
+        let entry_bits = &work.live_entry_bits[..];
         p.force
             .par_chunks_mut(chunk)
             .zip(p.torque.par_chunks_mut(chunk))
@@ -1432,13 +1444,9 @@ impl Engine {
             .zip(work.wall_history_count.par_chunks_mut(chunk))
             .zip(work.sweep_velocity.par_chunks_mut(chunk))
             .zip(work.sweep_angular_velocity.par_chunks_mut(chunk))
-            .zip(work.live_entries.par_chunks_mut(room))
             .enumerate()
             .for_each(
-                |(
-                    c,
-                    ((((((((fs, ts), vs), ws), wall_hists), history_counts), svs), sws), live),
-                )| {
+                |(c, (((((((fs, ts), vs), ws), wall_hists), history_counts), svs), sws))| {
                     // This chunk's particles, every slice of the same length,
                     // so that the loop needs no bounds checks.
                     let (first, len) = (c * chunk, fs.len());
@@ -1452,34 +1460,37 @@ impl Engine {
                     let (ts, vs, ws) = (&mut ts[..len], &mut vs[..len], &mut ws[..len]);
                     let (wall_hists, history_counts) =
                         (&mut wall_hists[..len], &mut history_counts[..len]);
-                    // The chunk's entries that interact (one in ten), in
-                    // entry order, listed in one loop without a branch: a
-                    // loop per particle mispredicted its exit and the test
-                    // of almost every interacting entry.
-                    let entries =
-                        index.offsets[first] as usize..index.offsets[first + len] as usize;
-                    let mut count = 0;
-                    for q in entries {
-                        let k = (index.entries[q] & !SECOND) as usize;
-                        live[count] = q as u32;
-                        count += ((interacts[k / 64] >> (k % 64)) & 1) as usize;
-                    }
                     // Per particle: gravity, then its pairs' forces in entry
-                    // order (the live entries keep it), so that each sum is
-                    // the one a loop over the particle's entries would make.
+                    // order (the set bits of the chunk's entry range, in
+                    // ascending order), so that each sum is the one a loop
+                    // over the particle's entries would make.
                     for k in 0..len {
                         fs[k] = gravity * m[k];
                         ts[k] = Vec3::zeros();
                     }
-                    for &q in &live[..count] {
-                        let (e, k) = (
-                            index.entries[q as usize],
-                            index.owner[q as usize] as usize - first,
-                        );
-                        let pf = &buffer[slots[(e & !SECOND) as usize] as usize];
-                        // +f on the pair's first particle, -f on its second.
-                        fs[k] += negated_if(pf.force, e & SECOND != 0);
-                        ts[k] -= pf.n_cross_ft * r[k];
+                    let (q0, q1) = (
+                        index.offsets[first] as usize,
+                        index.offsets[first + len] as usize,
+                    );
+                    let words = q0 / 64..q1.div_ceil(64);
+                    for (&word, w) in entry_bits[words.clone()].iter().zip(words) {
+                        let mut bits = word;
+                        // (Only this chunk's entries of the word.)
+                        if w == q0 / 64 {
+                            bits &= u64::MAX << (q0 % 64);
+                        }
+                        if w == q1 / 64 {
+                            bits &= (1u64 << (q1 % 64)).wrapping_sub(1);
+                        }
+                        while bits != 0 {
+                            let q = w * 64 + bits.trailing_zeros() as usize;
+                            bits &= bits - 1;
+                            let (e, k) = (index.entries[q], index.owner[q] as usize - first);
+                            let pf = &buffer[slots[(e & !SECOND) as usize] as usize];
+                            // +f on the pair's first particle, -f on its second.
+                            fs[k] += negated_if(pf.force, e & SECOND != 0);
+                            ts[k] -= pf.n_cross_ft * r[k];
+                        }
                     }
                     for k in 0..len {
                         let hit_count = hit_counts[k] as usize;
