@@ -274,10 +274,15 @@ pub fn dry_linear(
     let f = v_sub(v_neg(v_scale(trial, k_t)), damping);
     let f2 = dot(f, f);
     let sliding: [bool; LANES] = lanes_of(|l| f2[l] > limit[l] * limit[l]);
-    let capped = v_scale(f, lane(|l| limit[l] / f2[l].sqrt()));
-    let reset = v_div(v_neg(v_add(capped, damping)), k_t);
-    let f_t = select(sliding, capped, f);
-    let spring = select(sliding, reset, trial);
+    // (When no lane slides, the cap's square root and divisions are not
+    // needed.)
+    let (f_t, spring) = if sliding.iter().any(|&s| s) {
+        let capped = v_scale(f, lane(|l| limit[l] / f2[l].sqrt()));
+        let reset = v_div(v_neg(v_add(capped, damping)), k_t);
+        (select(sliding, capped, f), select(sliding, reset, trial))
+    } else {
+        (f, trial)
+    };
     let force = v_add(v_scale(n, f_n), f_t);
     let n_cross_ft = cross(n, f_t);
     lanes_of(|l| LaneResult {
