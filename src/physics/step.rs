@@ -22,9 +22,10 @@
 //!    slots summed in pair order (its partners' ids ascending; the pairs that
 //!    do not interact skipped, their force being zero) + its facet contacts,
 //!    then the second half kick. The entries of the pairs that interact
-//!    (one in ten) are first marked in a bit per entry, from pass 3's bit per
-//!    pair; each chunk then visits its set bits in entry order and adds them
-//!    to their particles, so that every sum is that of a loop per particle.
+//!    (one in ten) are marked at the end of pass 3 in a bit per entry; each
+//!    chunk visits its set bits in entry order and adds them to their
+//!    particles, so that every sum is that of a loop per particle (pass 4's
+//!    sums visit the same bits).
 //!
 //! Under the `dashpot_sweep` guard ([`DampingTreatment::Swept`]) passes 3-5
 //! leave the dashpots out (springs and capillary forces from the half-step
@@ -46,7 +47,7 @@ use super::contact::{
     evaluate, normal_parts, ContactLaw, ContactModel, ContactPoint, NormalParts, PairForce,
 };
 use super::damping::{self, DampingTreatment, GuardMode, GuardScale};
-use super::neighbours::{NeighbourList, SECOND};
+use super::neighbours::{NeighbourList, PairIndex, SECOND};
 use super::pair_lanes::{self, DryLinear, LANES};
 use super::sweep::{self, SweepOrder};
 use crate::config::Params;
@@ -242,6 +243,51 @@ fn chunk_len(_n: usize) -> usize {
     PARTICLE_CHUNK
 }
 
+/// Sets in `bits` (one per entry of `index.entries`, cleared first) the
+/// bits of both entries of every pair whose bit is set in `interacts` (one
+/// per pair, pass 3). A serial loop over the few pairs that interact (one in
+/// ten; a few microseconds a step), as one pair's entries lie in any
+/// particle chunks. With it, the passes that visit a particle's
+/// interacting entries do so by set bits, without a branch per entry: where
+/// each chunk scanned all its entries for the live ones, the gather took 1.3
+/// times as long (`benches/paired.py`, 1 thread).
+fn mark_live_entries(index: &PairIndex, interacts: &[u64], bits: &mut Vec<u64>) {
+    bits.clear();
+    bits.resize(index.entries.len().div_ceil(64), 0);
+    for (w, &word) in interacts.iter().enumerate() {
+        let mut pairs = word;
+        while pairs != 0 {
+            let k = w * 64 + pairs.trailing_zeros() as usize;
+            pairs &= pairs - 1;
+            for q in index.pair_entries[k] {
+                bits[q as usize / 64] |= 1 << (q % 64);
+            }
+        }
+    }
+}
+
+/// Calls `visit` with every entry position q in `q0..q1` whose bit is set
+/// in `bits` (`mark_live_entries`), in ascending order: a particle's
+/// entries in that range are then visited in entry order.
+#[inline(always)]
+fn for_each_live_entry(bits: &[u64], q0: usize, q1: usize, mut visit: impl FnMut(usize)) {
+    let words = q0 / 64..q1.div_ceil(64);
+    for (&word, w) in bits[words.clone()].iter().zip(words) {
+        let mut set = word;
+        // (Only the entries of the range.)
+        if w == q0 / 64 {
+            set &= u64::MAX << (q0 % 64);
+        }
+        if w == q1 / 64 {
+            set &= (1u64 << (q1 % 64)).wrapping_sub(1);
+        }
+        while set != 0 {
+            visit(w * 64 + set.trailing_zeros() as usize);
+            set &= set - 1;
+        }
+    }
+}
+
 const EMPTY_HIT: FacetHit = FacetHit {
     facet: 0,
     overlap: 0.0,
@@ -311,8 +357,9 @@ pub struct Workspace {
     /// the half-step ones before it), read by the facet visits of pass 6.
     sweep_velocity: Vec<Vec3>,
     sweep_angular_velocity: Vec<Vec3>,
-    /// Pass 6's bit per entry of `PairIndex::entries`, set at both entries
-    /// of every pair that interacts (from `pair_interacts`).
+    /// A bit per entry of `PairIndex::entries`, set at both entries of
+    /// every pair that interacts (`mark_live_entries`, at the end of pass 3),
+    /// by which passes 4 and 6 visit a particle's interacting entries.
     live_entry_bits: Vec<u64>,
 }
 
@@ -1107,11 +1154,18 @@ impl Engine {
         // (Sized always, so that the chunks zip; written only when split.)
         work.pair_spring_share.resize(np, 0.0);
         // The spring parts are needed only to split the budget.
-        if self.guard_mode == GuardMode::DashpotsFirst {
+        let counts = if self.guard_mode == GuardMode::DashpotsFirst {
             self.pair_chunks::<true>(state)
         } else {
             self.pair_chunks::<false>(state)
-        }
+        };
+        let work = &mut self.work;
+        mark_live_entries(
+            &self.neighbours.index,
+            &work.pair_interacts,
+            &mut work.live_entry_bits,
+        );
+        counts
     }
 
     /// Pass 3 over fixed chunks of [`PAIR_CHUNK`] pairs (the counts are
@@ -1254,16 +1308,15 @@ impl Engine {
         let (class, mass) = (&p.class[..], &p.mass[..]);
         let (wall_hits, wall_laws, dt) =
             (&work.wall_hits[..], &self.model.walls[..], self.params.dt);
-        // The shares of a particle's pairs in pair order; a pair that does
-        // not interact has share zero and is skipped (adding +0 changes no bit).
-        let sum_of = |entries: &[u32], start: f64, shares: &[f64]| {
+        // The shares of a particle's pairs in pair order (entries q0..q1);
+        // a pair that does not interact has share zero and is skipped
+        // (adding +0 changes no bit).
+        let entry_bits = &work.live_entry_bits[..];
+        let sum_of = |(q0, q1): (usize, usize), start: f64, shares: &[f64]| {
             let mut sum = start;
-            for &e in entries {
-                let slot = slots[(e & !SECOND) as usize];
-                if slot != NO_SLOT {
-                    sum += shares[slot as usize];
-                }
-            }
+            for_each_live_entry(entry_bits, q0, q1, |q| {
+                sum += shares[slots[(index.entries[q] & !SECOND) as usize] as usize];
+            });
             sum
         };
         let chunk = chunk_len(n);
@@ -1299,7 +1352,7 @@ impl Engine {
                     };
                     // (Swept: the sums hold the springs alone.)
                     let wall_term = if swept { wall_spring_term } else { wall_term };
-                    let entries = &index.entries[offsets[k] as usize..offsets[k + 1] as usize];
+                    let entries = (offsets[k] as usize, offsets[k + 1] as usize);
                     let s = sum_of(entries, wall_term, shares) / mass[k];
                     let springs = if split {
                         sum_of(entries, wall_spring_term, spring_shares) / mass[k]
@@ -1395,7 +1448,7 @@ impl Engine {
         let work = &mut self.work;
         let factors = &work.guard_factor[..];
         let buffer = &work.pair_force[..];
-        let (slots, interacts) = (&work.pair_slot[..], &work.pair_interacts[..]);
+        let slots = &work.pair_slot[..];
         let (wall_hits, wall_hit_count) = (&work.wall_hits[..], &work.wall_hit_count[..]);
         let facet_contacts = FacetContacts {
             rot,
@@ -1414,26 +1467,6 @@ impl Engine {
         work.sweep_velocity.resize(n, Vec3::zeros());
         work.sweep_angular_velocity.resize(n, Vec3::zeros());
         let chunk = chunk_len(n);
-        // One bit per entry, set at both entries of every interacting pair
-        // (from pass 3's bit per pair), so that each chunk finds its live
-        // entries, in entry order, by the set bits of its entry range. A
-        // serial loop over the few pairs that interact (one in ten; a few
-        // microseconds a step): the entries of one pair lie in any chunks.
-        // Where each chunk scanned all its entries for the live ones, the
-        // gather took 1.3 times as long (`benches/paired.py`, 1 thread).
-        let words = index.entries.len().div_ceil(64);
-        work.live_entry_bits.clear();
-        work.live_entry_bits.resize(words, 0);
-        for (w, &word) in interacts.iter().enumerate() {
-            let mut bits = word;
-            while bits != 0 {
-                let k = w * 64 + bits.trailing_zeros() as usize;
-                bits &= bits - 1;
-                for q in index.pair_entries[k] {
-                    work.live_entry_bits[q as usize / 64] |= 1 << (q % 64);
-                }
-            }
-        }
         let entry_bits = &work.live_entry_bits[..];
         p.force
             .par_chunks_mut(chunk)
@@ -1472,26 +1505,13 @@ impl Engine {
                         index.offsets[first] as usize,
                         index.offsets[first + len] as usize,
                     );
-                    let words = q0 / 64..q1.div_ceil(64);
-                    for (&word, w) in entry_bits[words.clone()].iter().zip(words) {
-                        let mut bits = word;
-                        // (Only this chunk's entries of the word.)
-                        if w == q0 / 64 {
-                            bits &= u64::MAX << (q0 % 64);
-                        }
-                        if w == q1 / 64 {
-                            bits &= (1u64 << (q1 % 64)).wrapping_sub(1);
-                        }
-                        while bits != 0 {
-                            let q = w * 64 + bits.trailing_zeros() as usize;
-                            bits &= bits - 1;
-                            let (e, k) = (index.entries[q], index.owner[q] as usize - first);
-                            let pf = &buffer[slots[(e & !SECOND) as usize] as usize];
-                            // +f on the pair's first particle, -f on its second.
-                            fs[k] += negated_if(pf.force, e & SECOND != 0);
-                            ts[k] -= pf.n_cross_ft * r[k];
-                        }
-                    }
+                    for_each_live_entry(entry_bits, q0, q1, |q| {
+                        let (e, k) = (index.entries[q], index.owner[q] as usize - first);
+                        let pf = &buffer[slots[(e & !SECOND) as usize] as usize];
+                        // +f on the pair's first particle, -f on its second.
+                        fs[k] += negated_if(pf.force, e & SECOND != 0);
+                        ts[k] -= pf.n_cross_ft * r[k];
+                    });
                     for k in 0..len {
                         let hit_count = hit_counts[k] as usize;
                         if hit_count > 0 || history_counts[k] > 0 {
