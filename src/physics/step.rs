@@ -228,6 +228,10 @@ const MIN_TASK: usize = 128;
 /// Pairs per chunk of the pair pass (fixed, like [`PARTICLE_CHUNK`]; at
 /// most 2^16, as pass 3 lists a chunk's pairs by u16).
 const PAIR_CHUNK: usize = 4 * MIN_TASK;
+// A chunk's interaction bits are whole words of `Workspace::pair_interacts`,
+// so that no two chunks (threads) write one word; pass 3 lists a chunk's
+// pairs by u16.
+const _: () = assert!(PAIR_CHUNK.is_multiple_of(64) && PAIR_CHUNK <= 1 << 16);
 
 /// `Workspace::pair_slot` of a pair that does not interact.
 pub const NO_SLOT: u32 = u32::MAX;
@@ -317,7 +321,8 @@ pub struct Workspace {
     /// candidates of a flowing drum do not touch.
     pair_slot: Vec<u32>,
     /// One bit per candidate pair, set where it has a slot (pass 3), from
-    /// which pass 6 marks the entries of the pairs that interact.
+    /// which `mark_live_entries` marks the entries of the pairs that
+    /// interact (a 64th of the slots' reads).
     pair_interacts: Vec<u64>,
     /// Per class pair, `pair_lanes`' coefficients under the current
     /// treatment where the kernel serves (refilled by pass 3 in place).
@@ -1728,6 +1733,11 @@ mod tests {
                     // The interaction bit says what the slot says.
                     let bit = (work.pair_interacts[k / 64] >> (k % 64)) & 1;
                     assert_eq!(bit == 1, slot != NO_SLOT, "{file}: pair {k}'s bit");
+                    // And so do the bits of its two entries.
+                    for q in engine.neighbours.index.pair_entries[k] {
+                        let live = (work.live_entry_bits[q as usize / 64] >> (q % 64)) & 1;
+                        assert_eq!(live, bit, "{file}: pair {k}'s entry {q}");
+                    }
                     let Some(want) = want else {
                         assert_eq!(slot, NO_SLOT, "{file}: pair {k}");
                         assert_eq!(work.pair_next[k].spring, Vec3::zeros());
@@ -1762,6 +1772,26 @@ mod tests {
                     !wet || interacting > laned + 100,
                     "{file}: {laned} of {interacting}"
                 );
+            }
+        }
+    }
+
+    /// `for_each_live_entry` visits exactly the set bits of its range, in
+    /// ascending order, for ranges starting and ending inside words and on
+    /// their edges (the passes' sums rely on that order).
+    #[test]
+    fn live_entries_are_the_set_bits_of_the_range_in_order() {
+        let bits: Vec<u64> = (0..4u64)
+            .map(|w| 0x9e37_79b9_7f4a_7c15u64.wrapping_mul(w + 1) ^ (1 << 63) ^ 1)
+            .collect();
+        for q0 in 0..=256 {
+            for q1 in q0..=256 {
+                let mut got = vec![];
+                for_each_live_entry(&bits, q0, q1, |q| got.push(q));
+                let want: Vec<usize> = (q0..q1)
+                    .filter(|&q| (bits[q / 64] >> (q % 64)) & 1 == 1)
+                    .collect();
+                assert_eq!(got, want, "range {q0}..{q1}");
             }
         }
     }
