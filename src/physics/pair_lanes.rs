@@ -24,7 +24,7 @@
 //! state hashes of the quick preset, the bench drum and the wet flows as
 //! they were (the commit that added it lists them).
 
-use super::contact::{ContactLaw, Elastic, NormalDamping, PairForce, Tangential};
+use super::contact::{ContactLaw, ContactPoint, Elastic, NormalDamping, PairForce, Tangential};
 use super::damping::{spring_share, stability_share, DampingTreatment};
 use crate::model::state::Particles;
 use crate::model::Vec3;
@@ -209,6 +209,54 @@ fn per_lane(f: impl Fn(&DryLinear) -> f64, laws: &[DryLinear; LANES]) -> Lane {
     lane(|l| f(&laws[l]))
 }
 
+/// The contact points of [`LANES`] contacts, by component: what
+/// `contact::evaluate` reads of a `ContactPoint`.
+#[derive(Debug, Clone, Copy)]
+pub struct LanePoints {
+    /// Unit normal.
+    n: Lanes3,
+    /// Gap [m] (< 0 when touching).
+    gap: Lane,
+    /// Relative velocity at the contact [m/s].
+    v_rel: Lanes3,
+}
+
+impl LanePoints {
+    /// The lanes of four contact points computed elsewhere (a facet
+    /// contact's, by `step::FacetContacts`).
+    #[inline(always)]
+    pub fn of(points: &[ContactPoint; LANES]) -> Self {
+        LanePoints {
+            n: components(|c| lane(|l| points[l].n[c])),
+            gap: lane(|l| points[l].gap),
+            v_rel: components(|c| lane(|l| points[l].v_rel[c])),
+        }
+    }
+
+    /// The contact points of [`LANES`] particle pairs (storage indices `i`,
+    /// `j`) at the half-step velocities of `p`, as `step::pair_at` makes
+    /// them.
+    #[inline(always)]
+    pub fn of_pairs(p: &Particles, i: [usize; LANES], j: [usize; LANES]) -> Self {
+        let (ri, rj) = (lane(|l| p.radius[i[l]]), lane(|l| p.radius[j[l]]));
+        let d = v_sub(gather(&p.position, i), gather(&p.position, j));
+        let rsum = add(ri, rj);
+        let d2 = dot(d, d);
+        let dist = lane(|l| d2[l].sqrt());
+        let n = v_div(d, dist);
+        let gap = sub(dist, rsum);
+        let spin = v_add(
+            v_scale(gather(&p.angular_velocity, i), ri),
+            v_scale(gather(&p.angular_velocity, j), rj),
+        );
+        let v_rel = v_sub(
+            v_sub(gather(&p.velocity, i), gather(&p.velocity, j)),
+            cross(spin, n),
+        );
+        LanePoints { n, gap, v_rel }
+    }
+}
+
 /// Forces and springs of [`LANES`] pairs (storage indices `i`, `j`, law
 /// `laws`, spring before the step `springs`) at the half-step velocities of
 /// `p`, as `contact::evaluate` gives them through `step::pair_at`.
@@ -221,22 +269,21 @@ pub fn dry_linear(
     springs: [Vec3; LANES],
     dt: f64,
 ) -> [LaneResult; LANES] {
-    // The contact point (`step::pair_at`).
-    let (ri, rj) = (lane(|l| p.radius[i[l]]), lane(|l| p.radius[j[l]]));
-    let d = v_sub(gather(&p.position, i), gather(&p.position, j));
-    let rsum = add(ri, rj);
-    let d2 = dot(d, d);
-    let dist = lane(|l| d2[l].sqrt());
-    let n = v_div(d, dist);
-    let gap = sub(dist, rsum);
-    let spin = v_add(
-        v_scale(gather(&p.angular_velocity, i), ri),
-        v_scale(gather(&p.angular_velocity, j), rj),
-    );
-    let v_rel = v_sub(
-        v_sub(gather(&p.velocity, i), gather(&p.velocity, j)),
-        cross(spin, n),
-    );
+    dry_linear_at(&LanePoints::of_pairs(p, i, j), laws, springs, dt)
+}
+
+/// Forces and springs of [`LANES`] contacts at `points` (law `laws`,
+/// spring before the step `springs`), as `contact::evaluate` gives them
+/// unscaled and dry: the law's slots, every lane through the same
+/// operations.
+#[inline(always)]
+pub fn dry_linear_at(
+    points: &LanePoints,
+    laws: &[DryLinear; LANES],
+    springs: [Vec3; LANES],
+    dt: f64,
+) -> [LaneResult; LANES] {
+    let LanePoints { n, gap, v_rel } = *points;
     // The normal slots (`contact::normal_parts_applied`): the clipped
     // spring-dashpot force, no capillary force, a zero lubrication term.
     let (k_n, c_n) = (per_lane(|c| c.k_n, laws), per_lane(|c| c.c_n, laws));

@@ -232,6 +232,9 @@ const PAIR_CHUNK: usize = 4 * MIN_TASK;
 // so that no two chunks (threads) write one word; pass 3 lists a chunk's
 // pairs by u16.
 const _: () = assert!(PAIR_CHUNK.is_multiple_of(64) && PAIR_CHUNK <= 1 << 16);
+// The per-particle passes list a chunk's particles by u8 (in arrays of
+// 256, indexed by a u8, so without bounds checks).
+const _: () = assert!(PARTICLE_CHUNK <= 1 << 8);
 
 /// `Workspace::pair_slot` of a pair that does not interact.
 pub const NO_SLOT: u32 = u32::MAX;
@@ -327,6 +330,10 @@ pub struct Workspace {
     /// Per class pair, `pair_lanes`' coefficients under the current
     /// treatment where the kernel serves (refilled by pass 3 in place).
     lane_laws: Vec<Option<DryLinear>>,
+    /// Per class, `pair_lanes`' coefficients of its facet contacts where
+    /// the kernel serves them (refilled by pass 6 in place; stable
+    /// treatment only).
+    wall_lane_laws: Vec<Option<DryLinear>>,
     /// Pair history after this step (committed in pass 5).
     pair_next: Vec<PairHistory>,
     /// Each interacting pair's stability share (pass 3), at its
@@ -585,14 +592,8 @@ impl FacetContacts<'_> {
         let law = &self.laws[class as usize];
         let mut next = WallContacts::default();
         for h in hits {
-            let n = self.rot * h.normal;
-            let point = self.rot * h.point;
-            let wall_velocity = Vec3::new(-point.y, point.x, 0.0) * self.wall_omega;
-            let cp = ContactPoint {
-                n,
-                gap: -h.overlap,
-                v_rel: v - (w * r).cross(&n) - wall_velocity,
-            };
+            let (cp, wall_velocity) = self.point(h, r, (v, w));
+            let n = cp.n;
             let before = PairHistory {
                 spring: history.spring_of(h.facet),
                 bridge: false,
@@ -623,6 +624,141 @@ impl FacetContacts<'_> {
         *history = next;
         next.len
     }
+}
+
+impl FacetContacts<'_> {
+    /// The contact point of `hit` (drum frame) in the lab frame, for a
+    /// particle of radius `r`, velocity v and angular velocity w, and the
+    /// wall's velocity at the contact (the drum turning about z).
+    #[inline(always)]
+    fn point(&self, hit: &FacetHit, r: f64, (v, w): (Vec3, Vec3)) -> (ContactPoint, Vec3) {
+        let n = self.rot * hit.normal;
+        let point = self.rot * hit.point;
+        let wall_velocity = Vec3::new(-point.y, point.x, 0.0) * self.wall_omega;
+        let cp = ContactPoint {
+            n,
+            gap: -hit.overlap,
+            v_rel: v - (w * r).cross(&n) - wall_velocity,
+        };
+        (cp, wall_velocity)
+    }
+}
+
+/// Pass 6's facet contacts on their way through `pair_lanes`, [`LANES`] at
+/// a time across the particles of a chunk: those of a particle under a dry
+/// linear wall law, unscaled, under the stable treatment (every other goes
+/// through [`FacetContacts::add`]). Each contact's result is added to its
+/// particle when its batch is full (or at the chunk's end), and a
+/// particle's contacts are queued in hit order, so that each particle's
+/// sum takes its facet forces in the order `add` takes them, and the same
+/// bits: the kernel gives those of `evaluate` (`pair_lanes`' test), and
+/// its inputs are the contact points `add` makes.
+struct FacetLanes {
+    points: [ContactPoint; LANES],
+    laws: [DryLinear; LANES],
+    springs: [Vec3; LANES],
+    /// Per queued contact, its particle (within the chunk) and its slot
+    /// in that particle's history.
+    at: [(usize, usize); LANES],
+    waiting: usize,
+}
+
+impl FacetLanes {
+    fn new() -> Self {
+        FacetLanes {
+            points: [ContactPoint {
+                n: Vec3::zeros(),
+                gap: 0.0,
+                v_rel: Vec3::zeros(),
+            }; LANES],
+            laws: [DryLinear::default(); LANES],
+            springs: [Vec3::zeros(); LANES],
+            at: [(0, 0); LANES],
+            waiting: 0,
+        }
+    }
+
+    /// Queues particle `k`'s contacts `hits` (radius r, velocity v, spin
+    /// w, wall law `law`): its history becomes these facets, their springs
+    /// written as their batches are evaluated.
+    #[allow(clippy::too_many_arguments)]
+    fn queue(
+        &mut self,
+        walls: &FacetContacts<'_>,
+        law: DryLinear,
+        k: usize,
+        (r, v, w): (f64, Vec3, Vec3),
+        hits: &[FacetHit],
+        out: FacetSums<'_>,
+    ) -> u8 {
+        let before = out.history[k];
+        let mut next = WallContacts::default();
+        for (slot, h) in hits.iter().enumerate() {
+            next.facet[slot] = h.facet;
+            next.len += 1;
+        }
+        out.history[k] = next;
+        let FacetSums {
+            force,
+            torque,
+            history,
+            radius,
+        } = out;
+        for (slot, h) in hits.iter().enumerate() {
+            let l = self.waiting;
+            self.points[l] = walls.point(h, r, (v, w)).0;
+            self.laws[l] = law;
+            self.springs[l] = before.spring_of(h.facet);
+            self.at[l] = (k, slot);
+            self.waiting += 1;
+            if self.waiting == LANES {
+                self.flush(
+                    walls.dt,
+                    FacetSums {
+                        force: &mut *force,
+                        torque: &mut *torque,
+                        history: &mut *history,
+                        radius,
+                    },
+                );
+            }
+        }
+        next.len
+    }
+
+    /// Evaluates the queued contacts (a short batch padded with its first,
+    /// computed again and not written) and adds each to its particle.
+    fn flush(&mut self, dt: f64, out: FacetSums<'_>) {
+        if self.waiting == 0 {
+            return;
+        }
+        for l in self.waiting..LANES {
+            self.points[l] = self.points[0];
+            self.laws[l] = self.laws[0];
+            self.springs[l] = self.springs[0];
+        }
+        let results = pair_lanes::dry_linear_at(
+            &pair_lanes::LanePoints::of(&self.points),
+            &self.laws,
+            self.springs,
+            dt,
+        );
+        for (res, &(k, slot)) in results.iter().zip(&self.at).take(self.waiting) {
+            out.force[k] += res.force.force;
+            out.torque[k] -= res.force.n_cross_ft * out.radius[k];
+            out.history[k].spring[slot] = res.spring;
+        }
+        self.waiting = 0;
+    }
+}
+
+/// A chunk's per-particle sums and facet histories, which `FacetLanes`
+/// adds to.
+struct FacetSums<'a> {
+    force: &'a mut [Vec3],
+    torque: &'a mut [Vec3],
+    history: &'a mut [WallContacts],
+    radius: &'a [f64],
 }
 
 /// One chunk of pass 3: its pairs and history, the inputs, and its output
@@ -1006,28 +1142,39 @@ impl Engine {
                     } else {
                         (&[][..], &[][..])
                     };
+                    // Every particle: the kick and drift, and its risk as
+                    // if it touched no facet; the few that list facet
+                    // candidates are listed (without a branch) for the
+                    // loop after, so that no particle branches on its list.
+                    let mut with_candidates = [0u8; 256];
+                    let mut listed_count = 0;
                     for k in 0..len {
                         let (x, v, w) = (&mut xs[k], &mut vs[k], &mut ws[k]);
                         let [over_m, over_inertia] = half_kick[k];
                         *v += f[k] * over_m;
                         *w += t[k] * over_inertia;
                         *x += *v * dt;
-                        // (Most particles list no facet: no call for them.)
-                        counts[k] = if listed[k] == 0 {
-                            0
-                        } else {
-                            facets.contacts(mesh, first + k, &to_drum, *x, r[k], &mut hits[k])
-                        };
+                        counts[k] = 0;
+                        with_candidates[usize::from(listed_count as u8)] = k as u8;
+                        listed_count += usize::from(listed[k] != 0);
                         far |= have_reference && (*x - reference[k]).norm_squared() > limit;
                         if have_bounds {
-                            risks[k] = if counts[k] == 0 {
-                                risk_without_walls[k]
-                            } else {
-                                let share = wall_share[class[k] as usize];
-                                at_risk(pair_bound[k], counts[k], share, m[k])
-                            };
-                            risky |= risks[k];
+                            risks[k] = risk_without_walls[k];
                         }
+                    }
+                    // Their facet contacts at the new positions, and the
+                    // risk of those that touch one.
+                    for &k in &with_candidates[..listed_count] {
+                        let k = usize::from(k);
+                        counts[k] =
+                            facets.contacts(mesh, first + k, &to_drum, xs[k], r[k], &mut hits[k]);
+                        if have_bounds && counts[k] > 0 {
+                            let share = wall_share[class[k] as usize];
+                            risks[k] = at_risk(pair_bound[k], counts[k], share, m[k]);
+                        }
+                    }
+                    if have_bounds {
+                        risky = risks.iter().any(|&r| r);
                     }
                     (far, risky)
                 },
@@ -1471,6 +1618,16 @@ impl Engine {
         let swept = self.damping_treatment == DampingTreatment::Swept;
         work.sweep_velocity.resize(n, Vec3::zeros());
         work.sweep_angular_velocity.resize(n, Vec3::zeros());
+        // Per class, the lanes' wall law where it serves (pass 6 is under
+        // the guard's factors: only an unscaled particle takes the lanes).
+        work.wall_lane_laws.clear();
+        work.wall_lane_laws
+            .extend(self.model.walls.iter().map(|law| {
+                (self.damping_treatment == DampingTreatment::Stable)
+                    .then(|| DryLinear::of(law, dt, self.damping_treatment))
+                    .flatten()
+            }));
+        let wall_lane_laws = &work.wall_lane_laws[..];
         let chunk = chunk_len(n);
         let entry_bits = &work.live_entry_bits[..];
         p.force
@@ -1517,31 +1674,68 @@ impl Engine {
                         fs[k] += negated_if(pf.force, e & SECOND != 0);
                         ts[k] -= pf.n_cross_ft * r[k];
                     });
+                    // Then the facets of the few particles that touch one
+                    // or did last step (listed without a branch).
+                    let mut at_walls = [0u8; 256];
+                    let mut wall_count = 0;
                     for k in 0..len {
+                        at_walls[usize::from(wall_count as u8)] = k as u8;
+                        wall_count += usize::from(hit_counts[k] | history_counts[k] != 0);
+                    }
+                    let mut lanes = FacetLanes::new();
+                    for &k in &at_walls[..wall_count] {
+                        let k = usize::from(k);
                         let hit_count = hit_counts[k] as usize;
-                        if hit_count > 0 || history_counts[k] > 0 {
-                            let scale = if stable {
-                                factors[k]
-                            } else {
-                                GuardScale::UNSCALED
-                            };
-                            let sweep = if swept {
-                                Some((&mut svs[k], &mut sws[k], m[k], inertia[k]))
-                            } else {
-                                None
-                            };
-                            history_counts[k] = facet_contacts.add(
-                                class[k],
-                                r[k],
-                                (vs[k], ws[k]),
-                                scale,
+                        let lane_law = wall_lane_laws[class[k] as usize]
+                            .filter(|_| factors[k] == GuardScale::UNSCALED);
+                        if let Some(law) = lane_law {
+                            history_counts[k] = lanes.queue(
+                                &facet_contacts,
+                                law,
+                                k,
+                                (r[k], vs[k], ws[k]),
                                 &hits[k][..hit_count],
-                                &mut wall_hists[k],
-                                (&mut fs[k], &mut ts[k]),
-                                sweep,
+                                FacetSums {
+                                    force: &mut *fs,
+                                    torque: &mut *ts,
+                                    history: &mut *wall_hists,
+                                    radius: r,
+                                },
                             );
+                            continue;
                         }
-                        if kick {
+                        let scale = if stable {
+                            factors[k]
+                        } else {
+                            GuardScale::UNSCALED
+                        };
+                        let sweep = if swept {
+                            Some((&mut svs[k], &mut sws[k], m[k], inertia[k]))
+                        } else {
+                            None
+                        };
+                        history_counts[k] = facet_contacts.add(
+                            class[k],
+                            r[k],
+                            (vs[k], ws[k]),
+                            scale,
+                            &hits[k][..hit_count],
+                            &mut wall_hists[k],
+                            (&mut fs[k], &mut ts[k]),
+                            sweep,
+                        );
+                    }
+                    lanes.flush(
+                        dt,
+                        FacetSums {
+                            force: fs,
+                            torque: ts,
+                            history: wall_hists,
+                            radius: r,
+                        },
+                    );
+                    if kick {
+                        for k in 0..len {
                             let [over_m, over_inertia] = half_kick[k];
                             vs[k] += fs[k] * over_m;
                             ws[k] += ts[k] * over_inertia;
@@ -1774,6 +1968,154 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// Pass 6 sends a particle's facet contacts one of two ways (four at a
+    /// time across particles through `FacetLanes`, or one particle at a time
+    /// through `FacetContacts::add`); either way each particle must get the
+    /// bits `add` gives it: its force and torque sums (added in hit order
+    /// after what it held) and its new history. Random contacts of a
+    /// turning drum, sticking and sliding, fresh and carried springs, with
+    /// batches that straddle particles.
+    #[test]
+    fn facet_lanes_give_the_bits_of_add() {
+        let dt = 4.7e-6;
+        let law = ContactLaw::new(
+            &crate::config::resolve::PairCoefficients {
+                law: crate::config::resolve::PairLaw::Linear {
+                    k_n: 1000.0,
+                    k_t: 800.0,
+                    gamma_n: 0.02,
+                    gamma_t: 0.01,
+                },
+                friction: 0.5,
+                m_eff: 5.0e-6,
+                r_eff: 1.0e-3,
+            },
+            dt,
+        );
+        let fast = DryLinear::of(&law, dt, DampingTreatment::Stable).expect("a linear law");
+        let laws = [law];
+        let walls = FacetContacts {
+            rot: Rotation3::from_axis_angle(&Vec3::z_axis(), 0.7),
+            wall_omega: 2.5,
+            laws: &laws,
+            dt,
+            treatment: DampingTreatment::Stable,
+        };
+        let mut seed = 11u64;
+        let mut u = |lo: f64, hi: f64| {
+            seed = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = seed;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            lo + (hi - lo) * ((z ^ (z >> 31)) as f64 / 2f64.powi(64))
+        };
+        let n = 150;
+        let mut hits = vec![Vec::new(); n];
+        let (mut radius, mut v, mut w) = (Vec::new(), Vec::new(), Vec::new());
+        let mut history = vec![WallContacts::default(); n];
+        let mut force = Vec::new();
+        let mut torque = Vec::new();
+        for k in 0..n {
+            radius.push(u(5e-4, 2.5e-3));
+            let speed = if k % 3 == 0 { 1e-3 } else { 0.5 };
+            v.push(Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)) * speed);
+            w.push(Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)) * 100.0);
+            force.push(Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)) * 1e-3);
+            torque.push(Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)) * 1e-6);
+            // 0 to 3 hits (0: a history to clear), some facets carried over.
+            for slot in 0..k % 4 {
+                let facet = (4 * k + slot) as u32;
+                let normal = Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)).normalize();
+                hits[k].push(FacetHit {
+                    facet,
+                    overlap: radius[k] * u(1e-5, 1e-2),
+                    normal,
+                    point: Vec3::new(u(-0.1, 0.1), u(-0.1, 0.1), u(-0.05, 0.05)),
+                    feature: Feature::Face,
+                });
+                if k % 5 != 0 {
+                    let h = &mut history[k];
+                    let at = h.len as usize;
+                    h.facet[at] = facet;
+                    h.spring[at] = Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)) * 1e-4;
+                    h.len += 1;
+                }
+            }
+            if k % 4 == 0 {
+                history[k].len = 1;
+                history[k].facet[0] = 9999;
+            }
+        }
+        let (mut want_f, mut want_t, mut want_h) = (force.clone(), torque.clone(), history.clone());
+        let mut want_len = vec![0u8; n];
+        for k in 0..n {
+            want_len[k] = walls.add(
+                0,
+                radius[k],
+                (v[k], w[k]),
+                GuardScale::UNSCALED,
+                &hits[k],
+                &mut want_h[k],
+                (&mut want_f[k], &mut want_t[k]),
+                None,
+            );
+        }
+        let mut lanes = FacetLanes::new();
+        let mut got_len = vec![0u8; n];
+        for k in 0..n {
+            got_len[k] = lanes.queue(
+                &walls,
+                fast,
+                k,
+                (radius[k], v[k], w[k]),
+                &hits[k],
+                FacetSums {
+                    force: &mut force,
+                    torque: &mut torque,
+                    history: &mut history,
+                    radius: &radius,
+                },
+            );
+        }
+        lanes.flush(
+            dt,
+            FacetSums {
+                force: &mut force,
+                torque: &mut torque,
+                history: &mut history,
+                radius: &radius,
+            },
+        );
+        let bits = |v: Vec3| v.map(f64::to_bits);
+        let (mut sliding, mut sticking) = (0, 0);
+        for k in 0..n {
+            assert_eq!(got_len[k], want_len[k], "particle {k}");
+            assert_eq!(bits(force[k]), bits(want_f[k]), "particle {k}");
+            assert_eq!(bits(torque[k]), bits(want_t[k]), "particle {k}");
+            assert_eq!(history[k].len, want_h[k].len, "particle {k}");
+            for s in 0..MAX_WALL_CONTACTS {
+                assert_eq!(history[k].facet[s], want_h[k].facet[s], "particle {k}");
+                assert_eq!(
+                    bits(history[k].spring[s]),
+                    bits(want_h[k].spring[s]),
+                    "particle {k}"
+                );
+            }
+            for (spring, hit) in history[k].spring.iter().zip(&hits[k]) {
+                // Roughly: a spring that the cap reset carries mu f_n.
+                if spring.norm() * 800.0 < 0.5 * 1000.0 * hit.overlap * (1.0 - 1e-9) {
+                    sticking += 1;
+                } else {
+                    sliding += 1;
+                }
+            }
+        }
+        assert!(
+            sliding > 10 && sticking > 10,
+            "{sliding} sliding, {sticking} sticking"
+        );
     }
 
     /// `for_each_live_entry` visits exactly the set bits of its range, in
