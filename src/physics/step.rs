@@ -1484,11 +1484,17 @@ impl Engine {
                 let (class, mass) = (&class[range.clone()], &mass[range]);
                 let offsets = &index.offsets[first..first + len + 1];
                 let mut exceeded = false;
+                // The particles at risk, listed without a branch; every
+                // other is unscaled.
+                let mut risky = [0u8; 256];
+                let mut risky_count = 0;
                 for k in 0..len {
-                    if !at_risk[k] {
-                        factors[k] = GuardScale::UNSCALED;
-                        continue;
-                    }
+                    factors[k] = GuardScale::UNSCALED;
+                    risky[usize::from(risky_count as u8)] = k as u8;
+                    risky_count += usize::from(at_risk[k]);
+                }
+                for &k in &risky[..risky_count] {
+                    let k = usize::from(k);
                     let class = class[k] as usize;
                     let walls = counts[k] as f64;
                     let (wall_term, wall_spring_term) = if wall_share[class].is_finite() {
