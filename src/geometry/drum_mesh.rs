@@ -115,8 +115,11 @@ impl DrumMesh {
     /// ascending id, must hold every facet the sphere touches (as
     /// [`Self::candidates`] lists them for a nearby position), and at most
     /// [`MAX_WALL_HITS`] of them. The result is then that of `contacts`, bit
-    /// for bit: both test the same triangles that the sphere can touch, with
-    /// the same filters, and neither truncates.
+    /// for bit: `sphere_triangle` alone decides each contact in both (here
+    /// on every candidate, there on every facet of the kinds `near` does not
+    /// prune, which never prunes a touching one), and neither truncates.
+    /// No kind filter here: for the few candidates of a particle, the
+    /// triangle test is cheaper than the filter's square root.
     pub fn contacts_among(
         &self,
         p: Vec3,
@@ -128,16 +131,13 @@ impl DrumMesh {
             return 0;
         }
         debug_assert!(candidates.len() <= MAX_WALL_HITS);
-        let near = self.near(p, r);
         let mut hits: [Option<FacetHit>; MAX_WALL_HITS] = [None; MAX_WALL_HITS];
         let mut count = 0;
         for &id in candidates {
             let id = u32::from(id);
-            if near.allows(id) {
-                if let Some(hit) = sphere_triangle(&self.facets[id as usize], id, p, r) {
-                    hits[count] = Some(hit);
-                    count += 1;
-                }
+            if let Some(hit) = sphere_triangle(&self.facets[id as usize], id, p, r) {
+                hits[count] = Some(hit);
+                count += 1;
             }
         }
         resolve_hits(&mut hits[..count], r, out)
@@ -169,14 +169,19 @@ impl DrumMesh {
         Some(count)
     }
 
-    /// Which kinds of facet a sphere at `p` of radius `r` can reach.
+    /// Which kinds of facet a sphere at `p` of radius `r` can reach: a
+    /// filter that only prunes, widened by [`NEAR_SLACK`] so that it never
+    /// prunes a facet that `sphere_triangle`, which decides every contact,
+    /// finds touching (where the two tests, rounded differently, would
+    /// disagree within rounding of zero gap).
     fn near(&self, p: Vec3, r: f64) -> Near {
         let rho = (p.x * p.x + p.y * p.y).sqrt();
+        let slack = NEAR_SLACK * (self.radius + self.length);
         Near {
             rho,
-            side: rho > self.inscribed_radius - r,
-            top: p.z > 0.5 * self.length - r,
-            bottom: p.z < -0.5 * self.length + r,
+            side: rho > self.inscribed_radius - r - slack,
+            top: p.z > 0.5 * self.length - r - slack,
+            bottom: p.z < -0.5 * self.length + r + slack,
         }
     }
 
@@ -304,6 +309,11 @@ fn approximate_angle(x: f64, y: f64) -> f64 {
         (true, false) => 2.0 * PI - q,
     }
 }
+
+/// Relative widening of [`DrumMesh::near`]'s filter, against the drum's
+/// size: far above the rounding of its tests and of `sphere_triangle`'s
+/// (about 1e-16 of the size), far below any gap that matters.
+const NEAR_SLACK: f64 = 1e-9;
 
 /// At most this many wall contacts per particle and step.
 pub const MAX_WALL_HITS: usize = 8;
@@ -453,6 +463,56 @@ mod tests {
             with_contact += usize::from(na > 0);
         }
         assert!(with_contact > 10_000, "{with_contact}");
+    }
+
+    /// `near` only prunes: `contacts` finds what testing every facet finds,
+    /// also for spheres whose gap to a side or cap facet is within a few
+    /// rounding steps of zero, where the filter's tests and the triangle
+    /// test, rounded differently, could disagree without its slack.
+    #[test]
+    fn contacts_are_those_of_every_facet_even_at_zero_gap() {
+        let m = DrumMesh::new(0.022, 0.036, 48);
+        use crate::model::rng::{CounterRng, Stream};
+        let mut rng = CounterRng::new(5, Stream::Fill);
+        let mut unit = || rng.unit();
+        let mut borderline_hits = 0;
+        for k in 0..100_000 {
+            let a = 2.0 * PI * unit();
+            let rho = m.radius * (0.8 + 0.2 * unit());
+            let z = (unit() - 0.5) * m.length;
+            let p = Vec3::new(rho * a.cos(), rho * a.sin(), z);
+            // r at the gap to one facet (a side or a cap), a few ulps either way.
+            let f = &m.facets[(unit() * m.facets.len() as f64) as usize % m.facets.len()];
+            let dist = (p - f.a).dot(&f.normal).abs();
+            let ulps = (k % 7) as i64 - 3;
+            let r = f64::from_bits((dist.to_bits() as i64 + ulps) as u64);
+            // (Spheres of the drum's sizes, touching a few facets.)
+            if !(1e-4..3e-3).contains(&r) {
+                continue;
+            }
+            let mut all: [Option<FacetHit>; MAX_WALL_HITS] = [None; MAX_WALL_HITS];
+            let mut count = 0;
+            for (id, f) in m.facets.iter().enumerate() {
+                if let Some(hit) = sphere_triangle(f, id as u32, p, r) {
+                    if count < MAX_WALL_HITS {
+                        all[count] = Some(hit);
+                        count += 1;
+                    }
+                }
+            }
+            let (mut want, mut got) = ([EMPTY; 4], [EMPTY; 4]);
+            let nw = resolve_hits(&mut all[..count], r, &mut want);
+            let ng = m.contacts(p, r, &mut got);
+            assert_eq!(ng, nw, "at {p:?}, r {r}");
+            for (x, y) in got[..ng].iter().zip(&want[..nw]) {
+                assert_eq!(
+                    (x.facet, x.overlap.to_bits()),
+                    (y.facet, y.overlap.to_bits())
+                );
+            }
+            borderline_hits += usize::from(nw > 0 && ulps > 0);
+        }
+        assert!(borderline_hits > 1000, "{borderline_hits}");
     }
 
     /// Candidates listed at a position p0 with the reach r + m hold every
