@@ -62,6 +62,18 @@ fn damaged_snapshots_are_refused_with_a_message() {
     let mut snap = Snapshot::from_state(&sim.state);
     snap.particles.mass.pop();
     assert!(snap.to_state().unwrap_err().contains("particles/mass"));
+    // A bridge between particles that are not both wet (pass 3 reads no
+    // bridge flag where no particle is wet, so such a state is refused).
+    let mut snap = Snapshot::from_state(&sim.state);
+    assert!(!snap.particles.wet.iter().any(|&w| w));
+    snap.contact_ids = vec![[0, 1]];
+    snap.contact_spring = vec![Default::default()];
+    snap.contact_bridge = vec![true];
+    let err = snap.to_state().unwrap_err();
+    assert!(err.contains("contacts/bridge row 0"), "{err}");
+    snap.particles.wet[0] = true;
+    snap.particles.wet[1] = true;
+    assert!(snap.to_state().is_ok());
 }
 
 /// Every per-particle field is listed once (`model::state::per_particle_fields!`);

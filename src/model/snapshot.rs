@@ -107,6 +107,12 @@ impl Snapshot {
             if a >= b || b as usize >= n || (k > 0 && self.contact_ids[k - 1] >= [a, b]) {
                 return Err(format!("contacts/ids row {k} = [{a}, {b}] is not an ascending pair of particle ids below {n}"));
             }
+            // (Only two wet particles hold a bridge; pass 3 relies on it.)
+            if self.contact_bridge[k] && !(particles.wet[a as usize] && particles.wet[b as usize]) {
+                return Err(format!(
+                    "contacts/bridge row {k}: pair [{a}, {b}] is bridged but not both particles are wet"
+                ));
+            }
             contacts.pairs.push([a, b]);
             contacts.history.push(PairHistory {
                 spring: self.contact_spring[k],

@@ -250,6 +250,38 @@ fn chunk_len(_n: usize) -> usize {
     PARTICLE_CHUNK
 }
 
+/// Pass 3's listing of a chunk's candidate pairs that may interact
+/// (touching by `pair_at`'s reach test, NaN included, or with `BRIDGES`
+/// also bridged) into `listed`, without a branch; returns their number.
+/// Every pair is given no slot and the fresh history, which pass 3 then
+/// overwrites for those that interact. Without `BRIDGES` (no particle is
+/// wet, so no pair is bridged) the bridge flags are not read.
+#[inline(always)]
+fn list_interacting<const BRIDGES: bool>(
+    p: &Particles,
+    pairs: &[[u32; 2]],
+    hist: &[PairHistory],
+    slot: &mut [u32],
+    next: &mut [PairHistory],
+    listed: &mut [u16; PAIR_CHUNK],
+) -> usize {
+    let n = pairs.len();
+    let (hist, slot, next) = (&hist[..n], &mut slot[..n], &mut next[..n]);
+    let mut count = 0;
+    for k in 0..n {
+        let [i, j] = pairs[k];
+        let (i, j) = (i as usize, j as usize);
+        let d = p.position[i] - p.position[j];
+        let rsum = p.radius[i] + p.radius[j];
+        let out_of_reach = d.norm_squared() >= rsum * rsum;
+        listed[count % PAIR_CHUNK] = k as u16;
+        count += usize::from(!out_of_reach | (BRIDGES && hist[k].bridge));
+        slot[k] = NO_SLOT;
+        next[k] = PairHistory::default();
+    }
+    count
+}
+
 /// Sets in `bits` (one per entry of `index.entries`, cleared first) the
 /// bits of both entries of every pair whose bit is set in `interacts` (one
 /// per pair, pass 3). A serial loop over the few pairs that interact (one in
@@ -1344,6 +1376,7 @@ impl Engine {
         );
         let lane_laws = &work.lane_laws[..];
         let any_lanes = lane_laws.iter().any(Option::is_some);
+        let any_wet = p.wet.iter().any(|&w| w);
         contacts
             .pairs
             .par_chunks(PAIR_CHUNK)
@@ -1372,19 +1405,17 @@ impl Engine {
                     // (its force and share slots are left stale, as nothing
                     // reads those of an inactive pair; its history is
                     // written, as the buffers swap).
+                    // (Where no particle is wet no pair is bridged, and the
+                    // listing does not read the bridge flags: a bridge forms
+                    // only between two wet particles, `ContactModel::
+                    // wet_between`, and a checkpoint that says otherwise is
+                    // refused, `Snapshot::to_state`.)
                     let mut listed = [0u16; PAIR_CHUNK];
-                    let mut count = 0;
-                    for k in 0..n {
-                        let [i, j] = pairs[k];
-                        let (i, j) = (i as usize, j as usize);
-                        let d = p.position[i] - p.position[j];
-                        let rsum = p.radius[i] + p.radius[j];
-                        let out_of_reach = d.norm_squared() >= rsum * rsum;
-                        listed[count % PAIR_CHUNK] = k as u16;
-                        count += usize::from(!out_of_reach | hist[k].bridge);
-                        slot[k] = NO_SLOT;
-                        next[k] = PairHistory::default();
-                    }
+                    let count = if any_wet {
+                        list_interacting::<true>(p, pairs, hist, slot, next, &mut listed)
+                    } else {
+                        list_interacting::<false>(p, pairs, hist, slot, next, &mut listed)
+                    };
                     let mut chunk = PairChunk::<SPLIT> {
                         model,
                         p,
