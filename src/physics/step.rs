@@ -3,7 +3,8 @@
 //!
 //! 1. [`Engine::kick_drift_and_find_walls`]: per particle, the first half kick,
 //!    the drift, the facets it now touches (drum frame of the new step; only
-//!    its listed candidate facets are tested, `FacetCandidates`), whether its
+//!    its listed candidate facets are tested, `FacetCandidates`, and only
+//!    the particles that list some are visited), whether its
 //!    stability sum can exceed the limit this step, and whether it moved far
 //!    enough to need a neighbour rebuild;
 //! 2. [`Engine::rebuild_neighbours`], only then: storage re-sorted by cell,
@@ -25,7 +26,10 @@
 //!    (one in ten) are marked at the end of pass 3 in a bit per entry; each
 //!    chunk visits its set bits in entry order and adds them to their
 //!    particles, so that every sum is that of a loop per particle (pass 4's
-//!    sums visit the same bits).
+//!    sums visit the same bits). The facet contacts of the few particles at
+//!    a facet follow, in hit order; those of a dry linear wall law, unscaled,
+//!    go four at a time across particles through the pair kernel's law
+//!    (`FacetLanes`, the same bits as `FacetContacts::add`).
 //!
 //! Under the `dashpot_sweep` guard ([`DampingTreatment::Swept`]) passes 3-5
 //! leave the dashpots out (springs and capillary forces from the half-step
