@@ -343,14 +343,15 @@ pub fn dry_linear_at(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::model::state::PairHistory;
     use crate::physics::contact::{evaluate, ContactPoint};
     use crate::physics::damping::GuardScale;
 
-    /// A counter-based stream of uniform numbers in [0, 1) (splitmix64).
-    fn uniform(seed: &mut u64) -> f64 {
+    /// A counter-based stream of uniform numbers in [0, 1) (splitmix64;
+    /// also for `step`'s tests).
+    pub(crate) fn uniform(seed: &mut u64) -> f64 {
         *seed = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
         let mut z = *seed;
         z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
@@ -370,17 +371,29 @@ mod tests {
     }
 
     fn test_law(dt: f64) -> ContactLaw {
+        linear_law([2.0e4, 1.6e4, 0.05, 0.02], 0.4, (2.0e-6, 5.0e-4), dt)
+    }
+
+    /// A linear spring-dashpot law: `[k_n, k_t, gamma_n, gamma_t]`, Coulomb
+    /// `friction`, `(m_eff, r_eff)`, at time step `dt` (also for
+    /// `step`'s tests).
+    pub(crate) fn linear_law(
+        [k_n, k_t, gamma_n, gamma_t]: [f64; 4],
+        friction: f64,
+        (m_eff, r_eff): (f64, f64),
+        dt: f64,
+    ) -> ContactLaw {
         ContactLaw::new(
             &crate::config::resolve::PairCoefficients {
                 law: crate::config::resolve::PairLaw::Linear {
-                    k_n: 2.0e4,
-                    k_t: 1.6e4,
-                    gamma_n: 0.05,
-                    gamma_t: 0.02,
+                    k_n,
+                    k_t,
+                    gamma_n,
+                    gamma_t,
                 },
-                friction: 0.4,
-                m_eff: 2.0e-6,
-                r_eff: 5.0e-4,
+                friction,
+                m_eff,
+                r_eff,
             },
             dt,
         )

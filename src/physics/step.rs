@@ -660,9 +660,7 @@ impl FacetContacts<'_> {
         *history = next;
         next.len
     }
-}
 
-impl FacetContacts<'_> {
     /// The contact point of `hit` (drum frame) in the lab frame, for a
     /// particle of radius `r`, velocity v and angular velocity w, and the
     /// wall's velocity at the contact (the drum turning about z).
@@ -2020,21 +2018,9 @@ mod tests {
     /// batches that straddle particles.
     #[test]
     fn facet_lanes_give_the_bits_of_add() {
+        use crate::physics::pair_lanes::tests::{linear_law, uniform};
         let dt = 4.7e-6;
-        let law = ContactLaw::new(
-            &crate::config::resolve::PairCoefficients {
-                law: crate::config::resolve::PairLaw::Linear {
-                    k_n: 1000.0,
-                    k_t: 800.0,
-                    gamma_n: 0.02,
-                    gamma_t: 0.01,
-                },
-                friction: 0.5,
-                m_eff: 5.0e-6,
-                r_eff: 1.0e-3,
-            },
-            dt,
-        );
+        let law = linear_law([1000.0, 800.0, 0.02, 0.01], 0.5, (5.0e-6, 1.0e-3), dt);
         let fast = DryLinear::of(&law, dt, DampingTreatment::Stable).expect("a linear law");
         let laws = [law];
         let walls = FacetContacts {
@@ -2045,13 +2031,7 @@ mod tests {
             treatment: DampingTreatment::Stable,
         };
         let mut seed = 11u64;
-        let mut u = |lo: f64, hi: f64| {
-            seed = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = seed;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            lo + (hi - lo) * ((z ^ (z >> 31)) as f64 / 2f64.powi(64))
-        };
+        let mut u = |lo: f64, hi: f64| lo + (hi - lo) * uniform(&mut seed);
         let n = 150;
         let mut hits = vec![Vec::new(); n];
         let (mut radius, mut v, mut w) = (Vec::new(), Vec::new(), Vec::new());
