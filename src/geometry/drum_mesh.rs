@@ -116,8 +116,9 @@ impl DrumMesh {
     /// [`Self::candidates`] lists them for a nearby position), and at most
     /// [`MAX_WALL_HITS`] of them. The result is then that of `contacts`, bit
     /// for bit: `sphere_triangle` alone decides each contact in both (here
-    /// on every candidate, there on every facet of the kinds `near` does not
-    /// prune, which never prunes a touching one), and neither truncates.
+    /// on every candidate, there on every facet of the sectors and kinds
+    /// the window and `near` leave, which never leave out a touching one),
+    /// and neither truncates.
     /// No kind filter here: for the few candidates of a particle, the
     /// triangle test is cheaper than the filter's square root.
     pub fn contacts_among(
@@ -325,7 +326,9 @@ fn is_cap(a: Vec3, b: Vec3, c: Vec3) -> bool {
 /// Contact of a sphere with one triangle, or `None`.
 fn sphere_triangle(f: &Facet, id: u32, p: Vec3, r: f64) -> Option<FacetHit> {
     let dist_plane = (p - f.a).dot(&f.normal);
-    if dist_plane >= r || dist_plane <= -r {
+    // (Written so that a NaN distance, from a blown-up position, is no
+    // contact either, as `near` finds for it in the full search.)
+    if !(dist_plane < r && dist_plane > -r) {
         return None;
     }
     let (q, feature) = closest_point_on_triangle(p, f.a, f.b, f.c);
@@ -513,6 +516,10 @@ mod tests {
             borderline_hits += usize::from(nw > 0 && ulps > 0);
         }
         assert!(borderline_hits > 1000, "{borderline_hits}");
+        // A blown-up (NaN) position touches nothing in either search.
+        let (nan, mut out) = (Vec3::new(f64::NAN, 0.01, 0.0), [EMPTY; 4]);
+        assert_eq!(m.contacts(nan, 1e-3, &mut out), 0);
+        assert_eq!(m.contacts_among(nan, 1e-3, &[2, 3, 6, 7], &mut out), 0);
     }
 
     /// Candidates listed at a position p0 with the reach r + m hold every

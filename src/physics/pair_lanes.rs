@@ -3,7 +3,10 @@
 //! (eqs. 2-3, `contact.model = "linear"` with constant damping) and
 //! unscaled coefficients, under the stable damping treatment or the dashpot
 //! sweep's explicit part (springs alone, no Coulomb cap: `physics::sweep`
-//! adds the rest).
+//! adds the rest). Its law half, [`dry_linear_at`], also serves pass 6's
+//! facet contacts under a dry linear wall law (`step::FacetLanes`, stable
+//! treatment), from their contact points ([`LanePoints::of`]); its pair
+//! half is [`LanePoints::of_pairs`].
 //!
 //! Why: one contact evaluation is a long chain of dependent operations (a
 //! square root, the divisions of the unit normal, the spring's rotation

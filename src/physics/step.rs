@@ -27,9 +27,10 @@
 //!    chunk visits its set bits in entry order and adds them to their
 //!    particles, so that every sum is that of a loop per particle (pass 4's
 //!    sums visit the same bits). The facet contacts of the few particles at
-//!    a facet follow, in hit order; those of a dry linear wall law, unscaled,
-//!    go four at a time across particles through the pair kernel's law
-//!    (`FacetLanes`, the same bits as `FacetContacts::add`).
+//!    a facet follow, in hit order; under the stable treatment, those of a
+//!    dry linear wall law on an unscaled particle go four at a time across
+//!    particles through the pair kernel's law (`FacetLanes`, the same bits
+//!    as `FacetContacts::add`).
 //!
 //! Under the `dashpot_sweep` guard ([`DampingTreatment::Swept`]) passes 3-5
 //! leave the dashpots out (springs and capillary forces from the half-step
@@ -448,8 +449,8 @@ impl FacetCandidates {
     const MARGIN_SKINS: f64 = 1.51;
     /// Particle `i`'s facet contacts at lab-frame position `x` (`to_drum`
     /// turns it into the drum frame): among its listed candidates, or by
-    /// searching the mesh where its list overflowed. Most particles list
-    /// none and skip the rotation.
+    /// searching the mesh where its list overflowed (pass 1 calls it only
+    /// for particles that list some).
     #[inline]
     fn contacts(
         &self,
@@ -686,7 +687,9 @@ impl FacetContacts<'_> {
 /// particle's contacts are queued in hit order, so that each particle's
 /// sum takes its facet forces in the order `add` takes them, and the same
 /// bits: the kernel gives those of `evaluate` (`pair_lanes`' test), and
-/// its inputs are the contact points `add` makes.
+/// its inputs are the contact points `add` makes. Every queued contact
+/// touches (a facet hit's overlap is > 0), so no lane goes back to the
+/// scalar path, as a pair that does not touch does in pass 3.
 struct FacetLanes {
     points: [ContactPoint; LANES],
     laws: [DryLinear; LANES],
