@@ -237,8 +237,7 @@ const PAIR_CHUNK: usize = 4 * MIN_TASK;
 // so that no two chunks (threads) write one word; pass 3 lists a chunk's
 // pairs by u16.
 const _: () = assert!(PAIR_CHUNK.is_multiple_of(64) && PAIR_CHUNK <= 1 << 16);
-// The per-particle passes list a chunk's particles by u8 (in arrays of
-// 256, indexed by a u8, so without bounds checks).
+// The per-particle passes list a chunk's particles by u8 (`list_chunk`).
 const _: () = assert!(PARTICLE_CHUNK <= 1 << 8);
 
 /// `Workspace::pair_slot` of a pair that does not interact.
@@ -253,6 +252,36 @@ pub const PARTICLE_CHUNK: usize = 192;
 /// Length of the chunks a particle pass over `n` particles is cut into.
 fn chunk_len(_n: usize) -> usize {
     PARTICLE_CHUNK
+}
+
+/// The particles `k` in `0..len` of one particle chunk (`len` <=
+/// [`PARTICLE_CHUNK`]) for which `keep(k)`, in ascending order, listed
+/// without a branch: where a pass needs only a few of a chunk's particles,
+/// a test per particle mispredicts at each of them.
+#[inline(always)]
+fn list_chunk(len: usize, mut keep: impl FnMut(usize) -> bool) -> ChunkList {
+    let mut list = ChunkList {
+        at: [0; 256],
+        len: 0,
+    };
+    for k in 0..len {
+        list.at[usize::from(list.len as u8)] = k as u8;
+        list.len += usize::from(keep(k));
+    }
+    list
+}
+
+/// What [`list_chunk`] lists.
+struct ChunkList {
+    /// Chunk positions (indexed by a u8, so without bounds checks).
+    at: [u8; 256],
+    len: usize,
+}
+
+impl ChunkList {
+    fn iter(&self) -> impl Iterator<Item = usize> + '_ {
+        self.at[..self.len].iter().map(|&k| usize::from(k))
+    }
 }
 
 /// Pass 3's listing of a chunk's candidate pairs that may interact
@@ -715,32 +744,26 @@ impl FacetLanes {
         }
     }
 
-    /// Queues particle `k`'s contacts `hits` (radius r, velocity v, spin
-    /// w, wall law `law`): its history becomes these facets, their springs
+    /// Queues particle `k`'s contacts `hits` (velocity v, spin w, wall law
+    /// `law`): its history in `sums` becomes these facets, their springs
     /// written as their batches are evaluated.
-    #[allow(clippy::too_many_arguments)]
     fn queue(
         &mut self,
         walls: &FacetContacts<'_>,
         law: DryLinear,
         k: usize,
-        (r, v, w): (f64, Vec3, Vec3),
+        (v, w): (Vec3, Vec3),
         hits: &[FacetHit],
-        out: FacetSums<'_>,
+        sums: &mut FacetSums<'_>,
     ) -> u8 {
-        let before = out.history[k];
+        let before = sums.history[k];
         let mut next = WallContacts::default();
         for (slot, h) in hits.iter().enumerate() {
             next.facet[slot] = h.facet;
             next.len += 1;
         }
-        out.history[k] = next;
-        let FacetSums {
-            force,
-            torque,
-            history,
-            radius,
-        } = out;
+        sums.history[k] = next;
+        let r = sums.radius[k];
         for (slot, h) in hits.iter().enumerate() {
             let l = self.waiting;
             self.points[l] = walls.point(h, r, (v, w)).0;
@@ -749,15 +772,7 @@ impl FacetLanes {
             self.at[l] = (k, slot);
             self.waiting += 1;
             if self.waiting == LANES {
-                self.flush(
-                    walls.dt,
-                    FacetSums {
-                        force: &mut *force,
-                        torque: &mut *torque,
-                        history: &mut *history,
-                        radius,
-                    },
-                );
+                self.flush(walls.dt, sums);
             }
         }
         next.len
@@ -765,7 +780,7 @@ impl FacetLanes {
 
     /// Evaluates the queued contacts (a short batch padded with its first,
     /// computed again and not written) and adds each to its particle.
-    fn flush(&mut self, dt: f64, out: FacetSums<'_>) {
+    fn flush(&mut self, dt: f64, out: &mut FacetSums<'_>) {
         if self.waiting == 0 {
             return;
         }
@@ -1180,11 +1195,7 @@ impl Engine {
                         (&[][..], &[][..])
                     };
                     // Every particle: the kick and drift, and its risk as
-                    // if it touched no facet; the few that list facet
-                    // candidates are listed (without a branch) for the
-                    // loop after, so that no particle branches on its list.
-                    let mut with_candidates = [0u8; 256];
-                    let mut listed_count = 0;
+                    // if it touched no facet.
                     for k in 0..len {
                         let (x, v, w) = (&mut xs[k], &mut vs[k], &mut ws[k]);
                         let [over_m, over_inertia] = half_kick[k];
@@ -1192,17 +1203,15 @@ impl Engine {
                         *w += t[k] * over_inertia;
                         *x += *v * dt;
                         counts[k] = 0;
-                        with_candidates[usize::from(listed_count as u8)] = k as u8;
-                        listed_count += usize::from(listed[k] != 0);
                         far |= have_reference && (*x - reference[k]).norm_squared() > limit;
                         if have_bounds {
                             risks[k] = risk_without_walls[k];
                         }
                     }
-                    // Their facet contacts at the new positions, and the
-                    // risk of those that touch one.
-                    for &k in &with_candidates[..listed_count] {
-                        let k = usize::from(k);
+                    // The facet contacts at the new positions of the few
+                    // that list candidates, and the risk of those that
+                    // touch one.
+                    for k in list_chunk(len, |k| listed[k] != 0).iter() {
                         counts[k] =
                             facets.contacts(mesh, first + k, &to_drum, xs[k], r[k], &mut hits[k]);
                         if have_bounds && counts[k] > 0 {
@@ -1520,17 +1529,9 @@ impl Engine {
                 let (class, mass) = (&class[range.clone()], &mass[range]);
                 let offsets = &index.offsets[first..first + len + 1];
                 let mut exceeded = false;
-                // The particles at risk, listed without a branch; every
-                // other is unscaled.
-                let mut risky = [0u8; 256];
-                let mut risky_count = 0;
-                for k in 0..len {
-                    factors[k] = GuardScale::UNSCALED;
-                    risky[usize::from(risky_count as u8)] = k as u8;
-                    risky_count += usize::from(at_risk[k]);
-                }
-                for &k in &risky[..risky_count] {
-                    let k = usize::from(k);
+                // The particles at risk; every other is unscaled.
+                factors.fill(GuardScale::UNSCALED);
+                for k in list_chunk(len, |k| at_risk[k]).iter() {
                     let class = class[k] as usize;
                     let walls = counts[k] as f64;
                     let (wall_term, wall_spring_term) = if wall_share[class].is_finite() {
@@ -1717,16 +1718,16 @@ impl Engine {
                         ts[k] -= pf.n_cross_ft * r[k];
                     });
                     // Then the facets of the few particles that touch one
-                    // or did last step (listed without a branch).
-                    let mut at_walls = [0u8; 256];
-                    let mut wall_count = 0;
-                    for k in 0..len {
-                        at_walls[usize::from(wall_count as u8)] = k as u8;
-                        wall_count += usize::from(hit_counts[k] | history_counts[k] != 0);
-                    }
+                    // or did last step.
+                    let at_walls = list_chunk(len, |k| hit_counts[k] | history_counts[k] != 0);
                     let mut lanes = FacetLanes::new();
-                    for &k in &at_walls[..wall_count] {
-                        let k = usize::from(k);
+                    let mut sums = FacetSums {
+                        force: fs,
+                        torque: ts,
+                        history: wall_hists,
+                        radius: r,
+                    };
+                    for k in at_walls.iter() {
                         let hit_count = hit_counts[k] as usize;
                         let lane_law = wall_lane_laws[class[k] as usize]
                             .filter(|_| factors[k] == GuardScale::UNSCALED);
@@ -1735,14 +1736,9 @@ impl Engine {
                                 &facet_contacts,
                                 law,
                                 k,
-                                (r[k], vs[k], ws[k]),
+                                (vs[k], ws[k]),
                                 &hits[k][..hit_count],
-                                FacetSums {
-                                    force: &mut *fs,
-                                    torque: &mut *ts,
-                                    history: &mut *wall_hists,
-                                    radius: r,
-                                },
+                                &mut sums,
                             );
                             continue;
                         }
@@ -1762,20 +1758,12 @@ impl Engine {
                             (vs[k], ws[k]),
                             scale,
                             &hits[k][..hit_count],
-                            &mut wall_hists[k],
-                            (&mut fs[k], &mut ts[k]),
+                            &mut sums.history[k],
+                            (&mut sums.force[k], &mut sums.torque[k]),
                             sweep,
                         );
                     }
-                    lanes.flush(
-                        dt,
-                        FacetSums {
-                            force: fs,
-                            torque: ts,
-                            history: wall_hists,
-                            radius: r,
-                        },
-                    );
+                    lanes.flush(dt, &mut sums);
                     if kick {
                         for k in 0..len {
                             let [over_m, over_inertia] = half_kick[k];
@@ -2088,30 +2076,16 @@ mod tests {
         }
         let mut lanes = FacetLanes::new();
         let mut got_len = vec![0u8; n];
+        let mut sums = FacetSums {
+            force: &mut force,
+            torque: &mut torque,
+            history: &mut history,
+            radius: &radius,
+        };
         for k in 0..n {
-            got_len[k] = lanes.queue(
-                &walls,
-                fast,
-                k,
-                (radius[k], v[k], w[k]),
-                &hits[k],
-                FacetSums {
-                    force: &mut force,
-                    torque: &mut torque,
-                    history: &mut history,
-                    radius: &radius,
-                },
-            );
+            got_len[k] = lanes.queue(&walls, fast, k, (v[k], w[k]), &hits[k], &mut sums);
         }
-        lanes.flush(
-            dt,
-            FacetSums {
-                force: &mut force,
-                torque: &mut torque,
-                history: &mut history,
-                radius: &radius,
-            },
-        );
+        lanes.flush(dt, &mut sums);
         let bits = |v: Vec3| v.map(f64::to_bits);
         let (mut sliding, mut sticking) = (0, 0);
         for k in 0..n {
