@@ -44,7 +44,9 @@
 //!
 //! No pass writes memory another thread reads in the same pass, and every sum
 //! runs in a fixed order over fixed chunks, so the result is bitwise
-//! independent of the number of threads. [`Engine::step`] returns a
+//! independent of the number of threads. Which thread runs which chunks is
+//! set in `schedule` (one block of chunks per thread, the same in every
+//! pass). [`Engine::step`] returns a
 //! [`StepReport`] (per-pass wall-clock times and what happened); buffers live
 //! in a [`Workspace`], the contact laws in a [`ContactModel`].
 
@@ -54,6 +56,7 @@ use super::contact::{
 use super::damping::{self, DampingTreatment, GuardMode, GuardScale};
 use super::neighbours::{NeighbourList, PairIndex, SECOND};
 use super::pair_lanes::{self, DryLinear, LANES};
+use super::schedule::chunks_per_task;
 use super::sweep::{self, SweepOrder};
 use crate::config::Params;
 use crate::geometry::{DrumMesh, FacetHit, Feature, MAX_WALL_HITS};
@@ -1169,6 +1172,7 @@ impl Engine {
             .zip(work.wall_hit_count.par_chunks_mut(chunk))
             .zip(guard.at_risk.par_chunks_mut(chunk))
             .enumerate()
+            .with_min_len(chunks_per_task(n.div_ceil(chunk)))
             .map(
                 |(c, (((((xs, vs), ws), hits), counts), risks))| -> (bool, bool) {
                     let mut far = !have_reference || !have_bounds;
@@ -1402,6 +1406,7 @@ impl Engine {
             .zip(work.pair_share.par_chunks_mut(PAIR_CHUNK))
             .zip(work.pair_spring_share.par_chunks_mut(PAIR_CHUNK))
             .enumerate()
+            .with_min_len(chunks_per_task(contacts.pairs.len().div_ceil(PAIR_CHUNK)))
             .map(
                 |(c, (((((((pairs, hist), force), slot), interacts), next), share), spring))| {
                     // (Every chunk as long as `pairs`, so that no index below
@@ -1521,6 +1526,7 @@ impl Engine {
             .guard_factor
             .par_chunks_mut(chunk)
             .enumerate()
+            .with_min_len(chunks_per_task(n.div_ceil(chunk)))
             .map(|(c, factors)| {
                 let (first, len) = (c * chunk, factors.len());
                 let range = first..first + len;
@@ -1592,6 +1598,7 @@ impl Engine {
             .zip(work.pair_next.par_chunks(PAIR_CHUNK))
             .zip(slots.par_chunks(PAIR_CHUNK))
             .enumerate()
+            .with_min_len(chunks_per_task(contacts.pairs.len().div_ceil(PAIR_CHUNK)))
             .map(|(c, ((((pairs, hist), force), next), slots))| {
                 let n = pairs.len();
                 let (hist, force) = (&mut hist[..n], &mut force[..n]);
@@ -1683,6 +1690,7 @@ impl Engine {
             .zip(work.sweep_velocity.par_chunks_mut(chunk))
             .zip(work.sweep_angular_velocity.par_chunks_mut(chunk))
             .enumerate()
+            .with_min_len(chunks_per_task(n.div_ceil(chunk)))
             .for_each(
                 |(c, (((((((fs, ts), vs), ws), wall_hists), history_counts), svs), sws))| {
                     // This chunk's particles, every slice of the same length,

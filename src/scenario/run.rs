@@ -5,6 +5,7 @@ use crate::granule::{self, GranuleEvent};
 use crate::model::hash::state_blake3;
 use crate::model::{Phase, State};
 use crate::observe::{self, surface};
+use crate::physics::schedule::with_workers_awake;
 use crate::physics::{Engine, GuardTally, StepTotals};
 use crate::scenario::wetting::{self, WettingReport};
 
@@ -139,8 +140,14 @@ impl Simulation {
     }
 
     /// Advances `n` steps, checking the state's health every
-    /// [`HEALTH_CHECK_EVERY`] steps and at the end.
+    /// [`HEALTH_CHECK_EVERY`] steps and at the end; the pool's other threads
+    /// wait for each pass actively meanwhile
+    /// (`physics::schedule::with_workers_awake`).
     pub fn run_steps(&mut self, n: u64) -> Result<(), RunError> {
+        with_workers_awake(|| self.run_steps_awake(n))
+    }
+
+    fn run_steps_awake(&mut self, n: u64) -> Result<(), RunError> {
         let mut done = 0;
         while done < n {
             let chunk = (n - done).min(HEALTH_CHECK_EVERY);
