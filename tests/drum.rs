@@ -108,6 +108,27 @@ fn another_verlet_skin_does_not_change_the_state() {
     assert_eq!(state_blake3(&sim.state), state_blake3(&other.state));
 }
 
+/// Pass 3's near lists are a cache as well (`NearPairs`): the same state
+/// continued with them made every step (near skin 0), at the default, and
+/// with a near skin as wide as the Verlet skin ends in the same bits.
+#[test]
+fn another_near_skin_does_not_change_the_state() {
+    let (_, sim) = flowing_quick_drum();
+    let skin = sim.params().skin;
+    let hashes: Vec<String> = [0.0, drum::physics::step::NEAR_SKIN_PER_SKIN, 1.0]
+        .iter()
+        .map(|&near_per_skin| {
+            let mut other =
+                Simulation::from_state(sim.params().clone(), sim.state.clone(), sim.seed);
+            other.engine.near_skin = near_per_skin * skin;
+            other.run_steps(3000).unwrap();
+            state_blake3(&other.state)
+        })
+        .collect();
+    assert_eq!(hashes[0], hashes[1]);
+    assert_eq!(hashes[0], hashes[2]);
+}
+
 /// At 3000 particles every per-particle pass is cut into many chunks and the
 /// pair passes into many tasks: the same wet drum (wetted at 0.4 rotations, to 0.9)
 /// on 1, 2 and 3 threads gives the same summary rows (every rotation's hash)

@@ -39,6 +39,11 @@ pub struct BenchArgs {
     /// steps give the same bits; only their cost changes.
     #[arg(long, value_name = "X", requires = "from")]
     pub skin_per_d_min: Option<f64>,
+    /// Time with this near skin / Verlet skin (pass 3's near lists,
+    /// `physics::step::NEAR_SKIN_PER_SKIN` by default; 0 makes them every
+    /// step). A cache too: the same bits, another cost.
+    #[arg(long, value_name = "X")]
+    pub near_skin_per_skin: Option<f64>,
 }
 
 pub fn run(args: BenchArgs) -> Result<(), Failure> {
@@ -118,6 +123,17 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
             (config, params, sim)
         }
     };
+    let near_skin_per_skin = args
+        .near_skin_per_skin
+        .unwrap_or(crate::physics::step::NEAR_SKIN_PER_SKIN);
+    if !(0.0..=10.0).contains(&near_skin_per_skin) {
+        return Err(config::ConfigError::new(
+            "--near-skin-per-skin",
+            format!("value {near_skin_per_skin} is out of the allowed range [0, 10]"),
+        )
+        .into());
+    }
+    sim.engine.near_skin = near_skin_per_skin * params.skin;
     let n = params.n_particles();
     let mut last = 0.0;
     let mut measured: Vec<(usize, f64)> = Vec::new();
@@ -216,6 +232,7 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
             "from_checkpoint": args.from.as_ref().map(|p| p.display().to_string()),
             "dt_s": params.dt,
             "skin_per_d_min": config.run.skin_per_d_min,
+            "near_skin_per_skin": near_skin_per_skin,
             "cores_available": std::thread::available_parallelism().map_or(1, |c| c.get()),
             "peak_resident_bytes": peak,
             "unix_time_s": unix_s,

@@ -10,7 +10,9 @@
 //! 2. [`Engine::rebuild_neighbours`], only then: storage re-sorted by cell,
 //!    candidate pairs rebuilt, pair history carried over by particle ids;
 //! 3. [`Engine::pair_forces`]: for every candidate pair whether it interacts
-//!    (touches, or held a bridge), and the force of those that do, unscaled,
+//!    (touches, or held a bridge; only the pairs of the chunk's near list are
+//!    tested, `NearPairs`, made again every few steps from all candidates
+//!    with a thinner skin), and the force of those that do, unscaled,
 //!    into their own slots of the pair buffer (history read, not written),
 //!    and a bit per interacting pair; dry linear contacts four at a time
 //!    (`pair_lanes`, the same bits);
@@ -287,12 +289,13 @@ impl ChunkList {
     }
 }
 
-/// Pass 3's listing of a chunk's candidate pairs that may interact
-/// (touching by `pair_at`'s reach test, NaN included, or with `BRIDGES`
-/// also bridged) into `listed`, without a branch; returns their number.
-/// Every pair is given no slot and the fresh history, which pass 3 then
-/// overwrites for those that interact. Without `BRIDGES` (no particle is
-/// wet, so no pair is bridged) the bridge flags are not read.
+/// Pass 3's listing of the pairs `near` of a chunk (indices in the chunk,
+/// ascending) that may interact (touching by `pair_at`'s reach test, NaN
+/// included, or with `BRIDGES` also bridged) into `listed`, without a
+/// branch; returns their number. Each of them is given no slot and the
+/// fresh history, which pass 3 then overwrites for those that interact.
+/// Without `BRIDGES` (no particle is wet, so no pair is bridged) the bridge
+/// flags are not read.
 #[inline(always)]
 fn list_interacting<const BRIDGES: bool>(
     p: &Particles,
@@ -300,19 +303,62 @@ fn list_interacting<const BRIDGES: bool>(
     hist: &[PairHistory],
     slot: &mut [u32],
     next: &mut [PairHistory],
+    near: &[u16],
     listed: &mut [u16; PAIR_CHUNK],
 ) -> usize {
     let n = pairs.len();
     let (hist, slot, next) = (&hist[..n], &mut slot[..n], &mut next[..n]);
     let mut count = 0;
-    for k in 0..n {
-        let [i, j] = pairs[k];
-        let (i, j) = (i as usize, j as usize);
-        let d = p.position[i] - p.position[j];
-        let rsum = p.radius[i] + p.radius[j];
-        let out_of_reach = d.norm_squared() >= rsum * rsum;
+    for &k in near {
+        let k = usize::from(k);
+        let (d2, rsum) = gap_terms(p, pairs[k]);
+        let out_of_reach = d2 >= rsum * rsum;
         listed[count % PAIR_CHUNK] = k as u16;
         count += usize::from(!out_of_reach | (BRIDGES && hist[k].bridge));
+        slot[k] = NO_SLOT;
+        next[k] = PairHistory::default();
+    }
+    count
+}
+
+/// The squared centre distance [m^2] and the radius sum [m] of a pair of
+/// storage particles, as `pair_at` computes them.
+#[inline(always)]
+fn gap_terms(p: &Particles, [i, j]: [u32; 2]) -> (f64, f64) {
+    let (i, j) = (i as usize, j as usize);
+    let d = p.position[i] - p.position[j];
+    (d.norm_squared(), p.radius[i] + p.radius[j])
+}
+
+/// Makes a chunk's near list (`NearPairs`): every pair of the chunk within
+/// r_i + r_j + `near_skin` (NaN included) or holding any history (a spring
+/// of any bits, or a bridge) goes into `near`, in ascending order, without
+/// a branch; returns their number. Every pair of the chunk is given no slot
+/// and the fresh history, as `list_interacting` gives those it visits: a
+/// pair left out then keeps them (and both history buffers keep the fresh
+/// history) until the lists are made again, as no pass writes them for a
+/// pair that does not interact.
+fn make_near_list(
+    p: &Particles,
+    pairs: &[[u32; 2]],
+    hist: &[PairHistory],
+    slot: &mut [u32],
+    next: &mut [PairHistory],
+    near_skin: f64,
+    near: &mut [u16],
+) -> usize {
+    let n = pairs.len();
+    let (hist, slot, next) = (&hist[..n], &mut slot[..n], &mut next[..n]);
+    let near = &mut near[..PAIR_CHUNK];
+    let mut count = 0;
+    for k in 0..n {
+        let (d2, rsum) = gap_terms(p, pairs[k]);
+        let reach = rsum + near_skin;
+        let h = &hist[k];
+        let held = h.bridge | (h.spring.iter().fold(0, |a, c| a | c.to_bits()) != 0);
+        near[count % PAIR_CHUNK] = k as u16;
+        let out_of_reach = d2 >= reach * reach;
+        count += usize::from(!out_of_reach | held);
         slot[k] = NO_SLOT;
         next[k] = PairHistory::default();
     }
@@ -442,6 +488,41 @@ pub struct Workspace {
     /// every pair that interacts (`mark_live_entries`, at the end of pass 3),
     /// by which passes 4 and 6 visit a particle's interacting entries.
     live_entry_bits: Vec<u64>,
+    /// Pass 3's near lists (a cache: see [`NearPairs`]).
+    near: NearPairs,
+}
+
+/// Pass 3's near lists: per pass-3 chunk, the candidate pairs that can
+/// interact before the lists are made again, so that pass 3 tests those
+/// (about a fifth of the candidates on the bench drum) instead of every
+/// candidate of the Verlet list, a two-level Verlet list. A cache that
+/// changes no bit: a pair left out is farther than r_i + r_j + near skin
+/// apart and holds no history when the lists are made, so it does not
+/// touch (and cannot have formed a bridge, which forms at contact) while
+/// no particle has moved half the near skin, and its result is the one it
+/// gets when listed: no slot and the fresh history (`make_near_list`).
+/// Made again at every neighbour build and whenever `travel` reaches 0.99
+/// of half the near skin (1 % for rounding).
+#[derive(Debug, Clone, Default)]
+struct NearPairs {
+    /// Per chunk, [`PAIR_CHUNK`] places; the first `count[c]` hold its near
+    /// pairs' indices in the chunk, ascending.
+    local: Vec<u16>,
+    count: Vec<u16>,
+    /// `NeighbourList::builds` when they were made (`None`: not made).
+    build: Option<u64>,
+    /// An upper bound of how far any particle has moved since they were
+    /// made [m]: the sum over the steps of max_i |v_i| dt (pass 1's drift),
+    /// infinite once a velocity is not a number.
+    travel: f64,
+}
+
+impl NearPairs {
+    fn stale(&self, builds: u64, chunks: usize, near_skin: f64) -> bool {
+        // (False also when the travel is not a number.)
+        let within = 2.0 * self.travel <= 0.99 * near_skin;
+        self.build != Some(builds) || self.count.len() != chunks || !within
+    }
 }
 
 /// Fills `out` with dt/(2 m) and dt/(2 I) of every particle
@@ -571,9 +652,21 @@ pub struct Engine {
     pub damping_treatment: DampingTreatment,
     /// How the guard splits the stability budget (`time.guard`).
     pub guard_mode: GuardMode,
+    /// The near skin of pass 3's near lists [m] (`NearPairs`; a cache's
+    /// size, so any value >= 0 gives the same bits): [`NEAR_SKIN_PER_SKIN`]
+    /// of the Verlet skin unless set otherwise (`drum bench
+    /// --near-skin-per-skin`, tests).
+    pub near_skin: f64,
     guard: GuardTables,
     work: Workspace,
 }
+
+/// The near skin / the Verlet skin (`Engine::near_skin`). Measured on the
+/// bench drum (`benches/paired.py`, 1 thread, 3000 steps, 5 rounds, over
+/// the step without near lists): 0.1 and 0.15 the step 0.96 (pair forces
+/// 0.88), 0.25 0.98 (there 62 % of the candidates are near, made every 13
+/// steps; at 0.1 46 %, every 8); 0.05 slower.
+pub const NEAR_SKIN_PER_SKIN: f64 = 0.15;
 
 /// The force of pair (i, j) of storage particles, from the particle arrays.
 /// Every operation is exactly antisymmetric under swapping i and j, and the
@@ -980,6 +1073,7 @@ impl Engine {
                 DampingTreatment::Stable
             },
             guard_mode: params.guard,
+            near_skin: NEAR_SKIN_PER_SKIN * params.skin,
             params,
             model,
             mesh,
@@ -1163,7 +1257,7 @@ impl Engine {
         let (force, torque) = (&p.force[..], &p.torque[..]);
         let (mass, radius, class) = (&p.mass[..], &p.radius[..], &p.class[..]);
         let chunk = chunk_len(n);
-        let (far, risky) = p
+        let (far, risky, speed2_max) = p
             .position
             .par_chunks_mut(chunk)
             .zip(p.velocity.par_chunks_mut(chunk))
@@ -1174,9 +1268,10 @@ impl Engine {
             .enumerate()
             .with_min_len(chunks_per_task(n.div_ceil(chunk)))
             .map(
-                |(c, (((((xs, vs), ws), hits), counts), risks))| -> (bool, bool) {
+                |(c, (((((xs, vs), ws), hits), counts), risks))| -> (bool, bool, f64) {
                     let mut far = !have_reference || !have_bounds;
                     let mut risky = false;
+
                     // This chunk's particles, every slice of the same length,
                     // so that the loop needs no bounds checks.
                     let (first, len) = (c * chunk, xs.len());
@@ -1226,11 +1321,32 @@ impl Engine {
                     if have_bounds {
                         risky = risks.iter().any(|&r| r);
                     }
-                    (far, risky)
+                    // The largest |v|^2 of the drift (for pass 3's near
+                    // lists), by its bits: for numbers >= +0 their order,
+                    // and any NaN above +inf, so that a NaN wins. (In its
+                    // own loop: inside the kick's, it slowed the pass by a
+                    // third; here by a twelfth.)
+                    let speed2_max = vs
+                        .iter()
+                        .map(|v| v.norm_squared().to_bits())
+                        .fold(0, u64::max);
+                    (far, risky, f64::from_bits(speed2_max))
                 },
             )
-            .reduce(|| (false, false), |a, b| (a.0 || b.0, a.1 || b.1));
+            .reduce(
+                || (false, false, 0.0),
+                |a, b| {
+                    let max = if a.2.to_bits() > b.2.to_bits() {
+                        a.2
+                    } else {
+                        b.2
+                    };
+                    (a.0 || b.0, a.1 || b.1, max)
+                },
+            );
         guard.any_at_risk = risky;
+        // (A NaN makes the travel NaN, and the lists stale.)
+        work.near.travel += speed2_max.sqrt() * dt;
         far
     }
 
@@ -1395,6 +1511,18 @@ impl Engine {
         let lane_laws = &work.lane_laws[..];
         let any_lanes = lane_laws.iter().any(Option::is_some);
         let any_wet = p.wet.iter().any(|&w| w);
+        // The near lists, made again here (in every chunk, from its pairs
+        // at the current positions) when stale.
+        let chunks = contacts.pairs.len().div_ceil(PAIR_CHUNK);
+        let near_skin = self.near_skin;
+        let near = &mut work.near;
+        let make_near = near.stale(self.neighbours.builds, chunks, near_skin);
+        if make_near {
+            near.local.resize(chunks * PAIR_CHUNK, 0);
+            near.count.resize(chunks, 0);
+            near.build = Some(self.neighbours.builds);
+            near.travel = 0.0;
+        }
         contacts
             .pairs
             .par_chunks(PAIR_CHUNK)
@@ -1405,10 +1533,21 @@ impl Engine {
             .zip(work.pair_next.par_chunks_mut(PAIR_CHUNK))
             .zip(work.pair_share.par_chunks_mut(PAIR_CHUNK))
             .zip(work.pair_spring_share.par_chunks_mut(PAIR_CHUNK))
+            .zip(near.local.par_chunks_mut(PAIR_CHUNK))
+            .zip(near.count.par_iter_mut())
             .enumerate()
-            .with_min_len(chunks_per_task(contacts.pairs.len().div_ceil(PAIR_CHUNK)))
+            .with_min_len(chunks_per_task(chunks))
             .map(
-                |(c, (((((((pairs, hist), force), slot), interacts), next), share), spring))| {
+                |(
+                    c,
+                    (
+                        (
+                            (((((((pairs, hist), force), slot), interacts), next), share), spring),
+                            near,
+                        ),
+                        near_count,
+                    ),
+                )| {
                     // (Every chunk as long as `pairs`, so that no index below
                     // needs its own bounds check.)
                     let n = pairs.len();
@@ -1429,11 +1568,18 @@ impl Engine {
                     // only between two wet particles, `ContactModel::
                     // wet_between`, and a checkpoint that says otherwise is
                     // refused, `Snapshot::to_state`.)
+                    // The listing visits the chunk's near pairs alone (see
+                    // `NearPairs`), having made their list first if stale.
+                    if make_near {
+                        *near_count =
+                            make_near_list(p, pairs, hist, slot, next, near_skin, near) as u16;
+                    }
+                    let near = &near[..usize::from(*near_count)];
                     let mut listed = [0u16; PAIR_CHUNK];
                     let count = if any_wet {
-                        list_interacting::<true>(p, pairs, hist, slot, next, &mut listed)
+                        list_interacting::<true>(p, pairs, hist, slot, next, near, &mut listed)
                     } else {
-                        list_interacting::<false>(p, pairs, hist, slot, next, &mut listed)
+                        list_interacting::<false>(p, pairs, hist, slot, next, near, &mut listed)
                     };
                     let mut chunk = PairChunk::<SPLIT> {
                         model,
