@@ -115,18 +115,30 @@ fn another_verlet_skin_does_not_change_the_state() {
 fn another_near_skin_does_not_change_the_state() {
     let (_, sim) = flowing_quick_drum();
     let skin = sim.params().skin;
-    let hashes: Vec<String> = [0.0, drum::physics::step::NEAR_SKIN_PER_SKIN, 1.0]
+    let runs: Vec<(String, u64)> = [0.0, drum::physics::step::NEAR_SKIN_PER_SKIN, 1.0]
         .iter()
         .map(|&near_per_skin| {
             let mut other =
                 Simulation::from_state(sim.params().clone(), sim.state.clone(), sim.seed);
             other.engine.near_skin = near_per_skin * skin;
             other.run_steps(3000).unwrap();
-            state_blake3(&other.state)
+            (state_blake3(&other.state), other.engine.near_lists_made())
         })
         .collect();
-    assert_eq!(hashes[0], hashes[1]);
-    assert_eq!(hashes[0], hashes[2]);
+    assert_eq!(runs[0].0, runs[1].0);
+    assert_eq!(runs[0].0, runs[2].0);
+    // Made every step at 0, and the wider the skin the more rarely.
+    assert!(runs[0].1 >= 3000, "{runs:?}");
+    assert!(
+        runs[1].1 < runs[0].1 / 2 && runs[2].1 < runs[1].1,
+        "{runs:?}"
+    );
+    // Changed on a running engine whose lists were made with another skin.
+    let mut changed = Simulation::from_state(sim.params().clone(), sim.state.clone(), sim.seed);
+    changed.run_steps(1500).unwrap();
+    changed.engine.near_skin = skin;
+    changed.run_steps(1500).unwrap();
+    assert_eq!(state_blake3(&changed.state), runs[0].0);
 }
 
 /// At 3000 particles every per-particle pass is cut into many chunks and the

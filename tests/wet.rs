@@ -257,6 +257,42 @@ fn the_skin_changes_when_the_list_is_rebuilt_and_no_bit_of_the_state() {
     assert_eq!(b, c);
 }
 
+/// Pass 3's near lists hold bridged pairs beyond the near skin too: a wet
+/// flow continued with the lists made every step (near skin 0), at the
+/// default and as wide as the Verlet skin ends in the same bits.
+#[test]
+fn the_near_skin_changes_no_bit_of_a_wet_flow() {
+    let mut c = config::preset("quick").unwrap();
+    c.particles.count = 300;
+    let w = c.wetting.as_mut().unwrap();
+    w.after_rotations = 0.2;
+    w.seed_granule = 40;
+    w.free_wet = 60;
+    let (sim, _) = common::pour_and_rotate(resolve(&c).unwrap(), c.seed, 1, 0.3);
+    let bridged = sim
+        .state
+        .contacts
+        .history
+        .iter()
+        .filter(|h| h.bridge)
+        .count();
+    assert!(bridged > 20, "too few bridges to test: {bridged}");
+    let skin = sim.params().skin;
+    let runs: Vec<(String, u64)> = [0.0, drum::physics::step::NEAR_SKIN_PER_SKIN, 1.0]
+        .iter()
+        .map(|&near_per_skin| {
+            let mut other =
+                Simulation::from_state(sim.params().clone(), sim.state.clone(), sim.seed);
+            other.engine.near_skin = near_per_skin * skin;
+            other.run_steps(2000).unwrap();
+            (state_blake3(&other.state), other.engine.near_lists_made())
+        })
+        .collect();
+    assert_eq!(runs[0].0, runs[1].0);
+    assert_eq!(runs[0].0, runs[2].0);
+    assert!(runs[1].1 < runs[0].1 / 2, "{runs:?}");
+}
+
 /// The `dashpots_first` guard (its spring shares, split sums and per-pair
 /// factors) keeps the determinism contract: the same bits on 1 and 2 threads,
 /// where the guard acts (the quick preset at 4x its time step, so that it does).

@@ -13,9 +13,10 @@
 //! each kept their full speed). Two changes, in the manner of an OpenMP
 //! static schedule with an active wait policy:
 //!
-//! - [`chunks_per_task`]: a pass over `count` chunks is cut into one
+//! - [`chunks_per_task`]: a pass over its chunks is cut into one
 //!   contiguous block per thread (when the thread count is a power of two,
-//!   which rayon's halving splits give exactly), so that block b of every
+//!   which rayon's halving splits give exactly; else chunk by chunk), so
+//!   that block b of every
 //!   pass covers about the same particles, and pairs of those particles (the
 //!   storage is sorted by cell, `neighbours`), and tends to stay on one core;
 //! - [`with_workers_awake`]: while a loop of steps runs, the pool's other
@@ -25,17 +26,18 @@
 //! its serial parts (a few per cent of a step).
 
 use std::cell::Cell;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Instant;
 
-/// The minimum number of chunks per rayon task for a pass over `count`
-/// chunks (`IndexedParallelIterator::with_min_len`): one block per thread
-/// where the pool's thread count is a power of two. Otherwise rayon's
-/// halving would leave a thread without a block (3 threads: two blocks), so
-/// the pass is left to balance itself chunk by chunk, as before.
-pub fn chunks_per_task(count: usize) -> usize {
+/// The minimum number of chunks per rayon task for a pass over `len` items
+/// in chunks of `chunk` (`IndexedParallelIterator::with_min_len`): one block
+/// per thread where the pool's thread count is a power of two. Otherwise
+/// rayon's halving would leave a thread without a block (3 threads: two
+/// blocks), so the pass is left to balance itself chunk by chunk.
+pub fn chunks_per_task(len: usize, chunk: usize) -> usize {
     let threads = rayon::current_num_threads();
     if threads.is_power_of_two() {
-        (count / threads).max(1)
+        (len.div_ceil(chunk) / threads).max(1)
     } else {
         1
     }
@@ -48,52 +50,88 @@ thread_local! {
     static LOOPS_UNDER_WAY: Cell<u32> = const { Cell::new(0) };
 }
 
-/// Runs `steps` (a loop of time steps, on the current rayon pool) while
-/// every other thread of the pool waits for work actively: each runs a job
-/// that looks for work (`rayon::yield_now`), runs what it finds, and
-/// otherwise yields its core to the OS, until `steps` returns. rayon's own
-/// idle threads sleep after about 30 fruitless looks, and a pass's chunks
-/// then waited on the wake-up of the thread meant to take them.
+/// How long a waiting thread looks for work in vain before it gives up and
+/// returns [s]: far longer than the gaps between the passes of a step (a few
+/// microseconds), short enough that a waiting job which found itself on top
+/// of other work on its thread's stack (which it cannot see) holds that work
+/// up only briefly.
+const IDLE_LIMIT_S: f64 = 200e-6;
+
+/// The waiting of one step loop: when it is done, and how many of its
+/// waiting jobs are still looking for work.
+struct Waiters {
+    done: AtomicBool,
+    looking: AtomicUsize,
+}
+
+/// Sets `done` and takes the loop off its thread's count when the loop ends,
+/// also by a panic (which `rayon::scope` passes on only once every waiting
+/// job has returned).
+struct EndOfLoop<'a>(&'a Waiters);
+
+impl Drop for EndOfLoop<'_> {
+    fn drop(&mut self) {
+        self.0.done.store(true, Ordering::Release);
+        LOOPS_UNDER_WAY.with(|n| n.set(n.get() - 1));
+    }
+}
+
+/// Runs `steps` (a loop of time steps, on the current rayon pool; it calls
+/// the `keep_awake` it is given once per step) while the other threads of
+/// the pool wait for work actively: each runs a job that looks for work
+/// (`rayon::yield_now`), runs what it finds, and otherwise yields its core
+/// to the OS. rayon's own idle threads sleep after about 30 fruitless looks,
+/// and a pass's chunks then waited on the wake-up of the thread meant to
+/// take them.
 ///
-/// Never blocks progress: a waiting job that finds itself on a thread with
-/// a step loop of its own under way (below it on that thread's stack) does
-/// not wait but hands itself back to the pool, so no two loops can each
-/// wait on the other; a waiting job that does wait keeps running other
-/// jobs, as rayon's own waits do.
-pub fn with_workers_awake<R: Send>(steps: impl FnOnce() -> R + Send) -> R {
+/// Never blocks progress for long: a waiting job returns once `steps` is
+/// done, or after [`IDLE_LIMIT_S`] without work (a job cannot tell whether
+/// it runs on top of other work on its thread, which it would hold up;
+/// `keep_awake` then sends the missing ones again at the next step), and
+/// does not wait at all on a thread with a step loop of its own under way.
+pub fn with_workers_awake<R: Send>(steps: impl FnOnce(&dyn Fn()) -> R + Send) -> R {
     let threads = rayon::current_num_threads();
     if threads < 2 {
-        return steps();
+        return steps(&|| {});
     }
-    let done = AtomicBool::new(false);
+    let waiters = Waiters {
+        done: AtomicBool::new(false),
+        looking: AtomicUsize::new(0),
+    };
     rayon::scope(|scope| {
-        for _ in 1..threads {
-            let done = &done;
-            scope.spawn(move |scope| wait_for_work(scope, done));
-        }
+        let waiters = &waiters;
+        let keep_awake = || {
+            while waiters.looking.load(Ordering::Acquire) < threads - 1 {
+                waiters.looking.fetch_add(1, Ordering::AcqRel);
+                scope.spawn(move |_| wait_for_work(waiters));
+            }
+        };
         LOOPS_UNDER_WAY.with(|n| n.set(n.get() + 1));
-        let result = steps();
-        LOOPS_UNDER_WAY.with(|n| n.set(n.get() - 1));
-        done.store(true, Ordering::Release);
-        result
+        let _end = EndOfLoop(waiters);
+        keep_awake();
+        steps(&keep_awake)
     })
 }
 
-/// One waiting thread of [`with_workers_awake`], until `done`.
-fn wait_for_work<'s>(scope: &rayon::Scope<'s>, done: &'s AtomicBool) {
-    if LOOPS_UNDER_WAY.with(Cell::get) > 0 {
-        // A thread busy with a loop of its own took this job while waiting
-        // on a pass: give it back for another thread.
-        if !done.load(Ordering::Acquire) {
-            scope.spawn(move |scope| wait_for_work(scope, done));
-        }
-        return;
-    }
-    while !done.load(Ordering::Acquire) {
-        if rayon::yield_now() != Some(rayon::Yield::Executed) {
+/// One waiting thread of [`with_workers_awake`]: looks for work until the
+/// loop is done or none came for [`IDLE_LIMIT_S`].
+fn wait_for_work(waiters: &Waiters) {
+    if LOOPS_UNDER_WAY.with(Cell::get) == 0 {
+        let mut idle_since: Option<Instant> = None;
+        while !waiters.done.load(Ordering::Acquire) {
+            if rayon::yield_now() == Some(rayon::Yield::Executed) {
+                idle_since = None;
+                continue;
+            }
+            let since = *idle_since.get_or_insert_with(Instant::now);
+            if since.elapsed().as_secs_f64() > IDLE_LIMIT_S {
+                break;
+            }
             std::thread::yield_now();
         }
     }
+    // (On a thread with a loop of its own under way: not at all.)
+    waiters.looking.fetch_sub(1, Ordering::AcqRel);
 }
 
 #[cfg(test)]
@@ -109,41 +147,78 @@ mod tests {
 
     #[test]
     fn a_pass_is_one_block_per_thread_where_the_count_is_a_power_of_two() {
-        assert_eq!(pool(1).install(|| chunks_per_task(27)), 27);
-        assert_eq!(pool(2).install(|| chunks_per_task(27)), 13);
-        assert_eq!(pool(4).install(|| chunks_per_task(27)), 6);
-        assert_eq!(pool(3).install(|| chunks_per_task(27)), 1);
-        assert_eq!(pool(4).install(|| chunks_per_task(2)), 1);
+        // 27 chunks of 10 (the last one short).
+        assert_eq!(pool(1).install(|| chunks_per_task(265, 10)), 27);
+        assert_eq!(pool(2).install(|| chunks_per_task(265, 10)), 13);
+        assert_eq!(pool(4).install(|| chunks_per_task(265, 10)), 6);
+        assert_eq!(pool(3).install(|| chunks_per_task(265, 10)), 1);
+        assert_eq!(pool(4).install(|| chunks_per_task(20, 10)), 1);
     }
 
-    /// Loops nested and side by side on one pool, each with parallel work
-    /// inside: all finish (a waiting job that blocked its own thread's
-    /// loop would hang this test) and each gives its serial result.
+    /// Runs `job` on a thread of its own and fails if it has not finished
+    /// within `limit_s` (a hang would otherwise stall the test run).
+    fn within<T: Send + 'static>(limit_s: u64, job: impl FnOnce() -> T + Send + 'static) -> T {
+        let (send, receive) = std::sync::mpsc::channel();
+        std::thread::spawn(move || send.send(job()).unwrap());
+        receive
+            .recv_timeout(std::time::Duration::from_secs(limit_s))
+            .expect("the step loops did not finish: a waiting job blocked one")
+    }
+
+    /// A loop of 200 "steps", each a parallel pass cut as the engine's are.
+    fn work(seed: u64) -> u64 {
+        use rayon::prelude::*;
+        with_workers_awake(|keep_awake| {
+            (0..200)
+                .map(|round: u64| {
+                    keep_awake();
+                    let v: Vec<u64> = (0..4096u32)
+                        .into_par_iter()
+                        .with_min_len(chunks_per_task(4096, 64) * 64)
+                        .map(|i| (u64::from(i) ^ seed).wrapping_mul(round + 1))
+                        .collect();
+                    v.iter().fold(0u64, |a, &b| a.wrapping_add(b))
+                })
+                .fold(0u64, |a, b| a.rotate_left(5) ^ b)
+        })
+    }
+
+    /// Loops side by side and nested on one pool of 2, 3 and 4 threads,
+    /// each with parallel work inside, 5 times: all finish within the
+    /// watchdog's limit and each gives its serial result.
     #[test]
     fn loops_side_by_side_on_one_pool_all_finish() {
         use rayon::prelude::*;
-        let work = |seed: u64| {
-            with_workers_awake(|| {
-                (0..200)
-                    .map(|round: u64| {
-                        let v: Vec<u64> = (0..4096u32)
-                            .into_par_iter()
-                            .with_min_len(chunks_per_task(64) * 64)
-                            .map(|i| (u64::from(i) ^ seed).wrapping_mul(round + 1))
-                            .collect();
-                        v.iter().fold(0u64, |a, &b| a.wrapping_add(b))
-                    })
-                    .fold(0u64, |a, b| a.rotate_left(5) ^ b)
-            })
-        };
-        let serial: Vec<u64> = pool(1).install(|| (0..6).map(work).collect());
-        for threads in [2, 3] {
-            let side_by_side: Vec<u64> =
-                pool(threads).install(|| (0..6u64).into_par_iter().map(work).collect());
-            assert_eq!(side_by_side, serial, "{threads} threads");
-            let nested = pool(threads)
-                .install(|| with_workers_awake(|| (0..6).map(work).collect::<Vec<_>>()));
-            assert_eq!(nested, serial, "{threads} threads, nested");
+        let serial: Vec<u64> = pool(1).install(|| (0..8).map(work).collect());
+        for threads in [2, 3, 4] {
+            for _ in 0..5 {
+                let side_by_side: Vec<u64> = within(120, move || {
+                    pool(threads).install(|| (0..8u64).into_par_iter().map(work).collect())
+                });
+                assert_eq!(side_by_side, serial, "{threads} threads");
+                let nested: Vec<u64> = within(120, move || {
+                    pool(threads).install(|| with_workers_awake(|_| (0..8).map(work).collect()))
+                });
+                assert_eq!(nested, serial, "{threads} threads, nested");
+            }
         }
+    }
+
+    /// A panic inside a loop reaches the caller, and leaves its thread
+    /// counted as running no loop (else that thread's waiting jobs would
+    /// never wait again).
+    #[test]
+    fn a_panic_in_a_loop_reaches_the_caller_and_is_uncounted() {
+        let (panicked, loops_after) = within(60, || {
+            pool(2).install(|| {
+                let panicked = std::panic::catch_unwind(|| {
+                    with_workers_awake(|_| -> () { panic!("a step failed") })
+                })
+                .is_err();
+                (panicked, LOOPS_UNDER_WAY.with(Cell::get))
+            })
+        });
+        assert!(panicked);
+        assert_eq!(loops_after, 0);
     }
 }

@@ -311,7 +311,7 @@ fn list_interacting<const BRIDGES: bool>(
     let mut count = 0;
     for &k in near {
         let k = usize::from(k);
-        let (d2, rsum) = gap_terms(p, pairs[k]);
+        let (d2, rsum) = dist2_and_rsum(p, pairs[k]);
         let out_of_reach = d2 >= rsum * rsum;
         listed[count % PAIR_CHUNK] = k as u16;
         count += usize::from(!out_of_reach | (BRIDGES && hist[k].bridge));
@@ -324,7 +324,7 @@ fn list_interacting<const BRIDGES: bool>(
 /// The squared centre distance [m^2] and the radius sum [m] of a pair of
 /// storage particles, as `pair_at` computes them.
 #[inline(always)]
-fn gap_terms(p: &Particles, [i, j]: [u32; 2]) -> (f64, f64) {
+fn dist2_and_rsum(p: &Particles, [i, j]: [u32; 2]) -> (f64, f64) {
     let (i, j) = (i as usize, j as usize);
     let d = p.position[i] - p.position[j];
     (d.norm_squared(), p.radius[i] + p.radius[j])
@@ -352,9 +352,11 @@ fn make_near_list(
     let near = &mut near[..PAIR_CHUNK];
     let mut count = 0;
     for k in 0..n {
-        let (d2, rsum) = gap_terms(p, pairs[k]);
+        let (d2, rsum) = dist2_and_rsum(p, pairs[k]);
         let reach = rsum + near_skin;
         let h = &hist[k];
+        // (By the bits: a spring of -0 compares equal to the fresh +0 but
+        // would come back through the buffer swap.)
         let held = h.bridge | (h.spring.iter().fold(0, |a, c| a | c.to_bits()) != 0);
         near[count % PAIR_CHUNK] = k as u16;
         let out_of_reach = d2 >= reach * reach;
@@ -418,7 +420,8 @@ const EMPTY_HIT: FacetHit = FacetHit {
     feature: Feature::Face,
 };
 
-/// Per-step buffers, rebuilt or overwritten every step; never state.
+/// Per-step buffers and caches of the step (overwritten every step, or, the
+/// near lists and facet candidates, made again when stale); never state.
 #[derive(Debug, Clone, Default)]
 pub struct Workspace {
     /// Force of each interacting candidate pair (pass 3; rescaled in pass 5),
@@ -494,7 +497,7 @@ pub struct Workspace {
 
 /// Pass 3's near lists: per pass-3 chunk, the candidate pairs that can
 /// interact before the lists are made again, so that pass 3 tests those
-/// (about a fifth of the candidates on the bench drum) instead of every
+/// (about half the candidates on the bench drum) instead of every
 /// candidate of the Verlet list, a two-level Verlet list. A cache that
 /// changes no bit: a pair left out is farther than r_i + r_j + near skin
 /// apart and holds no history when the lists are made, so it does not
@@ -511,9 +514,13 @@ struct NearPairs {
     count: Vec<u16>,
     /// `NeighbourList::builds` when they were made (`None`: not made).
     build: Option<u64>,
+    /// The near skin they were made with [m].
+    skin: f64,
+    /// How many times they were made (for tests and benchmarks).
+    made: u64,
     /// An upper bound of how far any particle has moved since they were
     /// made [m]: the sum over the steps of max_i |v_i| dt (pass 1's drift),
-    /// infinite once a velocity is not a number.
+    /// NaN once a velocity is not a number (so that they are made again).
     travel: f64,
 }
 
@@ -521,7 +528,10 @@ impl NearPairs {
     fn stale(&self, builds: u64, chunks: usize, near_skin: f64) -> bool {
         // (False also when the travel is not a number.)
         let within = 2.0 * self.travel <= 0.99 * near_skin;
-        self.build != Some(builds) || self.count.len() != chunks || !within
+        self.build != Some(builds)
+            || self.count.len() != chunks
+            || self.skin != near_skin
+            || !within
     }
 }
 
@@ -653,7 +663,8 @@ pub struct Engine {
     /// How the guard splits the stability budget (`time.guard`).
     pub guard_mode: GuardMode,
     /// The near skin of pass 3's near lists [m] (`NearPairs`; a cache's
-    /// size, so any value >= 0 gives the same bits): [`NEAR_SKIN_PER_SKIN`]
+    /// size, so any value >= 0 gives the same bits, also when changed
+    /// between steps: lists made with another skin are made again): [`NEAR_SKIN_PER_SKIN`]
     /// of the Verlet skin unless set otherwise (`drum bench
     /// --near-skin-per-skin`, tests).
     pub near_skin: f64,
@@ -1150,6 +1161,11 @@ impl Engine {
         state.walls = walls;
     }
 
+    /// How many times pass 3's near lists have been made (`NearPairs`).
+    pub fn near_lists_made(&self) -> u64 {
+        self.work.near.made
+    }
+
     /// Forgets the neighbour list, so that the next step rebuilds it (and
     /// re-sorts the storage) as a freshly resumed run would.
     pub fn invalidate_neighbours(&mut self) {
@@ -1266,9 +1282,9 @@ impl Engine {
             .zip(work.wall_hit_count.par_chunks_mut(chunk))
             .zip(guard.at_risk.par_chunks_mut(chunk))
             .enumerate()
-            .with_min_len(chunks_per_task(n.div_ceil(chunk)))
+            .with_min_len(chunks_per_task(n, chunk))
             .map(
-                |(c, (((((xs, vs), ws), hits), counts), risks))| -> (bool, bool, f64) {
+                |(c, (((((xs, vs), ws), hits), counts), risks))| -> (bool, bool, u64) {
                     let mut far = !have_reference || !have_bounds;
                     let mut risky = false;
 
@@ -1330,23 +1346,16 @@ impl Engine {
                         .iter()
                         .map(|v| v.norm_squared().to_bits())
                         .fold(0, u64::max);
-                    (far, risky, f64::from_bits(speed2_max))
+                    (far, risky, speed2_max)
                 },
             )
             .reduce(
-                || (false, false, 0.0),
-                |a, b| {
-                    let max = if a.2.to_bits() > b.2.to_bits() {
-                        a.2
-                    } else {
-                        b.2
-                    };
-                    (a.0 || b.0, a.1 || b.1, max)
-                },
+                || (false, false, 0),
+                |a, b| (a.0 || b.0, a.1 || b.1, a.2.max(b.2)),
             );
         guard.any_at_risk = risky;
         // (A NaN makes the travel NaN, and the lists stale.)
-        work.near.travel += speed2_max.sqrt() * dt;
+        work.near.travel += f64::from_bits(speed2_max).sqrt() * dt;
         far
     }
 
@@ -1488,8 +1497,9 @@ impl Engine {
 
     /// Pass 3 over fixed chunks of [`PAIR_CHUNK`] pairs (the counts are
     /// integer sums and an `or`, exact in any order); `SPLIT` also writes
-    /// each pair's spring share. In each chunk, first the pairs that may
-    /// interact are listed (touching, or bridged), without a branch; then
+    /// each pair's spring share. In each chunk, first the pairs of its near
+    /// list (`NearPairs`, made again first when stale) that may interact
+    /// are listed (touching, or bridged), without a branch; then
     /// those of a dry linear law go through `pair_lanes`, [`LANES`] at a
     /// time, and the others one by one (`pair_at`). Each pair's results
     /// are the same bits either way, so which way it goes changes nothing.
@@ -1514,14 +1524,17 @@ impl Engine {
         // The near lists, made again here (in every chunk, from its pairs
         // at the current positions) when stale.
         let chunks = contacts.pairs.len().div_ceil(PAIR_CHUNK);
-        let near_skin = self.near_skin;
-        let near = &mut work.near;
-        let make_near = near.stale(self.neighbours.builds, chunks, near_skin);
+        // (A negative near skin would leave out pairs about to touch.)
+        let near_skin = self.near_skin.max(0.0);
+        let lists = &mut work.near;
+        let make_near = lists.stale(self.neighbours.builds, chunks, near_skin);
         if make_near {
-            near.local.resize(chunks * PAIR_CHUNK, 0);
-            near.count.resize(chunks, 0);
-            near.build = Some(self.neighbours.builds);
-            near.travel = 0.0;
+            lists.local.resize(chunks * PAIR_CHUNK, 0);
+            lists.count.resize(chunks, 0);
+            lists.build = Some(self.neighbours.builds);
+            lists.skin = near_skin;
+            lists.travel = 0.0;
+            lists.made += 1;
         }
         contacts
             .pairs
@@ -1533,17 +1546,17 @@ impl Engine {
             .zip(work.pair_next.par_chunks_mut(PAIR_CHUNK))
             .zip(work.pair_share.par_chunks_mut(PAIR_CHUNK))
             .zip(work.pair_spring_share.par_chunks_mut(PAIR_CHUNK))
-            .zip(near.local.par_chunks_mut(PAIR_CHUNK))
-            .zip(near.count.par_iter_mut())
+            .zip(lists.local.par_chunks_mut(PAIR_CHUNK))
+            .zip(lists.count.par_iter_mut())
             .enumerate()
-            .with_min_len(chunks_per_task(chunks))
+            .with_min_len(chunks_per_task(contacts.pairs.len(), PAIR_CHUNK))
             .map(
                 |(
                     c,
                     (
                         (
                             (((((((pairs, hist), force), slot), interacts), next), share), spring),
-                            near,
+                            near_list,
                         ),
                         near_count,
                     ),
@@ -1558,11 +1571,13 @@ impl Engine {
                     // First the pairs that may interact, listed (without a
                     // branch) so that the lanes can take them four at a
                     // time: touching (not out of reach by `pair_at`'s test,
-                    // NaN included) or bridged, about one in ten. Every
-                    // other pair is out of reach, with the fresh history
-                    // (its force and share slots are left stale, as nothing
-                    // reads those of an inactive pair; its history is
-                    // written, as the buffers swap).
+                    // NaN included) or bridged, about one in ten, among the
+                    // chunk's near list. Every other pair is out of reach,
+                    // with the fresh history (its force and share slots are
+                    // left stale, as nothing reads those of an inactive
+                    // pair; its history is written, as the buffers swap,
+                    // for a pair on the near list, and was written in both
+                    // buffers when the list was made for one not on it).
                     // (Where no particle is wet no pair is bridged, and the
                     // listing does not read the bridge flags: a bridge forms
                     // only between two wet particles, `ContactModel::
@@ -1572,9 +1587,9 @@ impl Engine {
                     // `NearPairs`), having made their list first if stale.
                     if make_near {
                         *near_count =
-                            make_near_list(p, pairs, hist, slot, next, near_skin, near) as u16;
+                            make_near_list(p, pairs, hist, slot, next, near_skin, near_list) as u16;
                     }
-                    let near = &near[..usize::from(*near_count)];
+                    let near = &near_list[..usize::from(*near_count)];
                     let mut listed = [0u16; PAIR_CHUNK];
                     let count = if any_wet {
                         list_interacting::<true>(p, pairs, hist, slot, next, near, &mut listed)
@@ -1672,7 +1687,7 @@ impl Engine {
             .guard_factor
             .par_chunks_mut(chunk)
             .enumerate()
-            .with_min_len(chunks_per_task(n.div_ceil(chunk)))
+            .with_min_len(chunks_per_task(n, chunk))
             .map(|(c, factors)| {
                 let (first, len) = (c * chunk, factors.len());
                 let range = first..first + len;
@@ -1744,7 +1759,7 @@ impl Engine {
             .zip(work.pair_next.par_chunks(PAIR_CHUNK))
             .zip(slots.par_chunks(PAIR_CHUNK))
             .enumerate()
-            .with_min_len(chunks_per_task(contacts.pairs.len().div_ceil(PAIR_CHUNK)))
+            .with_min_len(chunks_per_task(contacts.pairs.len(), PAIR_CHUNK))
             .map(|(c, ((((pairs, hist), force), next), slots))| {
                 let n = pairs.len();
                 let (hist, force) = (&mut hist[..n], &mut force[..n]);
@@ -1836,7 +1851,7 @@ impl Engine {
             .zip(work.sweep_velocity.par_chunks_mut(chunk))
             .zip(work.sweep_angular_velocity.par_chunks_mut(chunk))
             .enumerate()
-            .with_min_len(chunks_per_task(n.div_ceil(chunk)))
+            .with_min_len(chunks_per_task(n, chunk))
             .for_each(
                 |(c, (((((((fs, ts), vs), ws), wall_hists), history_counts), svs), sws))| {
                     // This chunk's particles, every slice of the same length,

@@ -144,14 +144,15 @@ impl Simulation {
     /// wait for each pass actively meanwhile
     /// (`physics::schedule::with_workers_awake`).
     pub fn run_steps(&mut self, n: u64) -> Result<(), RunError> {
-        with_workers_awake(|| self.run_steps_awake(n))
+        with_workers_awake(|keep_awake| self.run_steps_awake(n, keep_awake))
     }
 
-    fn run_steps_awake(&mut self, n: u64) -> Result<(), RunError> {
+    fn run_steps_awake(&mut self, n: u64, keep_awake: &dyn Fn()) -> Result<(), RunError> {
         let mut done = 0;
         while done < n {
             let chunk = (n - done).min(HEALTH_CHECK_EVERY);
             for _ in 0..chunk {
+                keep_awake();
                 let report = self.engine.step(&mut self.state);
                 self.totals.add(&report);
                 self.guard.add(&report);
