@@ -392,6 +392,7 @@ fn bench_times_from_a_checkpoint() {
     );
     let doc = json_of(&json);
     assert_eq!(doc["skin_per_d_min"].as_f64(), Some(0.15));
+    assert_eq!(doc["near_skin_per_skin"].as_f64(), Some(0.15));
     let o = common::drum(&[
         "bench",
         "--from",
@@ -407,4 +408,12 @@ fn bench_times_from_a_checkpoint() {
     );
     let o = common::drum(&["bench", "--skin-per-d-min", "0.15"]);
     assert_eq!(o.status.code(), Some(2), "--skin-per-d-min needs --from");
+    // The near skin too, refused before any drum is made.
+    let o = common::drum(&["bench", "--near-skin-per-skin=-1"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--near-skin-per-skin") && err.contains("-1") && err.contains("[0, 10]"),
+        "{err}"
+    );
 }

@@ -115,16 +115,7 @@ fn another_verlet_skin_does_not_change_the_state() {
 fn another_near_skin_does_not_change_the_state() {
     let (_, sim) = flowing_quick_drum();
     let skin = sim.params().skin;
-    let runs: Vec<(String, u64)> = [0.0, drum::physics::step::NEAR_SKIN_PER_SKIN, 1.0]
-        .iter()
-        .map(|&near_per_skin| {
-            let mut other =
-                Simulation::from_state(sim.params().clone(), sim.state.clone(), sim.seed);
-            other.engine.near_skin = near_per_skin * skin;
-            other.run_steps(3000).unwrap();
-            (state_blake3(&other.state), other.engine.near_lists_made())
-        })
-        .collect();
+    let runs = common::continued_at_three_near_skins(&sim, 3000);
     assert_eq!(runs[0].0, runs[1].0);
     assert_eq!(runs[0].0, runs[2].0);
     // Made every step at 0, and the wider the skin the more rarely.

@@ -233,16 +233,23 @@ fn resampling_the_raw_events_equals_sampling_in_flight() {
 /// The Verlet skin only decides when the neighbour list is rebuilt, and the
 /// forces do not depend on that (`physics/neighbours.rs`): runs with three
 /// skins rebuild at different steps and end with the same bits.
+/// A small wet drum: the quick preset's 300 particles, 40 of the seed
+/// granule and 60 free wet ones wetted at 0.2 rotation.
+fn small_wet_quick() -> config::Config {
+    let mut c = config::preset("quick").unwrap();
+    c.particles.count = 300;
+    let w = c.wetting.as_mut().unwrap();
+    w.after_rotations = 0.2;
+    w.seed_granule = 40;
+    w.free_wet = 60;
+    c
+}
+
 #[test]
 fn the_skin_changes_when_the_list_is_rebuilt_and_no_bit_of_the_state() {
     let run = |skin: f64| {
-        let mut c = config::preset("quick").unwrap();
-        c.particles.count = 300;
+        let mut c = small_wet_quick();
         c.run.skin_per_d_min = skin;
-        let w = c.wetting.as_mut().unwrap();
-        w.after_rotations = 0.2;
-        w.seed_granule = 40;
-        w.free_wet = 60;
         let (sim, _) = common::pour_and_rotate(resolve(&c).unwrap(), c.seed, 2, 0.5);
         (state_blake3(&sim.state), sim.engine.neighbours.builds)
     };
@@ -262,12 +269,7 @@ fn the_skin_changes_when_the_list_is_rebuilt_and_no_bit_of_the_state() {
 /// default and as wide as the Verlet skin ends in the same bits.
 #[test]
 fn the_near_skin_changes_no_bit_of_a_wet_flow() {
-    let mut c = config::preset("quick").unwrap();
-    c.particles.count = 300;
-    let w = c.wetting.as_mut().unwrap();
-    w.after_rotations = 0.2;
-    w.seed_granule = 40;
-    w.free_wet = 60;
+    let c = small_wet_quick();
     let (sim, _) = common::pour_and_rotate(resolve(&c).unwrap(), c.seed, 1, 0.3);
     let bridged = sim
         .state
@@ -277,17 +279,7 @@ fn the_near_skin_changes_no_bit_of_a_wet_flow() {
         .filter(|h| h.bridge)
         .count();
     assert!(bridged > 20, "too few bridges to test: {bridged}");
-    let skin = sim.params().skin;
-    let runs: Vec<(String, u64)> = [0.0, drum::physics::step::NEAR_SKIN_PER_SKIN, 1.0]
-        .iter()
-        .map(|&near_per_skin| {
-            let mut other =
-                Simulation::from_state(sim.params().clone(), sim.state.clone(), sim.seed);
-            other.engine.near_skin = near_per_skin * skin;
-            other.run_steps(2000).unwrap();
-            (state_blake3(&other.state), other.engine.near_lists_made())
-        })
-        .collect();
+    let runs = common::continued_at_three_near_skins(&sim, 2000);
     assert_eq!(runs[0].0, runs[1].0);
     assert_eq!(runs[0].0, runs[2].0);
     assert!(runs[1].1 < runs[0].1 / 2, "{runs:?}");

@@ -52,6 +52,16 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
     } else {
         args.threads.clone()
     };
+    let near_skin_per_skin = args
+        .near_skin_per_skin
+        .unwrap_or(crate::physics::step::NEAR_SKIN_PER_SKIN);
+    if !(0.0..=10.0).contains(&near_skin_per_skin) {
+        return Err(config::ConfigError::new(
+            "--near-skin-per-skin",
+            format!("value {near_skin_per_skin} is out of the allowed range [0, 10]"),
+        )
+        .into());
+    }
     if args.steps == 0 {
         return Err(config::ConfigError::new(
             "--steps",
@@ -123,16 +133,6 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
             (config, params, sim)
         }
     };
-    let near_skin_per_skin = args
-        .near_skin_per_skin
-        .unwrap_or(crate::physics::step::NEAR_SKIN_PER_SKIN);
-    if !(0.0..=10.0).contains(&near_skin_per_skin) {
-        return Err(config::ConfigError::new(
-            "--near-skin-per-skin",
-            format!("value {near_skin_per_skin} is out of the allowed range [0, 10]"),
-        )
-        .into());
-    }
     sim.engine.near_skin = near_skin_per_skin * params.skin;
     let n = params.n_particles();
     let mut last = 0.0;

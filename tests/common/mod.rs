@@ -129,3 +129,30 @@ pub fn pour_and_rotate(
         (sim, rows)
     })
 }
+
+/// `sim`'s state continued `steps` steps with pass 3's near lists made every
+/// step (near skin 0), at the default near skin and at one as wide as the
+/// Verlet skin: each run's `state_blake3` and how often its lists were made.
+#[allow(dead_code)]
+pub fn continued_at_three_near_skins(
+    sim: &drum::scenario::run::Simulation,
+    steps: u64,
+) -> Vec<(String, u64)> {
+    let skin = sim.params().skin;
+    [0.0, drum::physics::step::NEAR_SKIN_PER_SKIN, 1.0]
+        .iter()
+        .map(|&near_per_skin| {
+            let mut other = drum::scenario::run::Simulation::from_state(
+                sim.params().clone(),
+                sim.state.clone(),
+                sim.seed,
+            );
+            other.engine.near_skin = near_per_skin * skin;
+            other.run_steps(steps).unwrap();
+            (
+                drum::model::hash::state_blake3(&other.state),
+                other.engine.near_lists_made(),
+            )
+        })
+        .collect()
+}
