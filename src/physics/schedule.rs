@@ -85,7 +85,7 @@ impl Drop for EndOfLoop<'_> {
 /// take them.
 ///
 /// Never blocks progress for long: a waiting job returns once `steps` is
-/// done, or after [`IDLE_LIMIT_S`] without work (a job cannot tell whether
+/// done, or after `IDLE_LIMIT_S` without work (a job cannot tell whether
 /// it runs on top of other work on its thread, which it would hold up;
 /// `keep_awake` then sends the missing ones again at the next step), and
 /// does not wait at all on a thread with a step loop of its own under way.
@@ -114,7 +114,7 @@ pub fn with_workers_awake<R: Send>(steps: impl FnOnce(&dyn Fn()) -> R + Send) ->
 }
 
 /// One waiting thread of [`with_workers_awake`]: looks for work until the
-/// loop is done or none came for [`IDLE_LIMIT_S`].
+/// loop is done or none came for `IDLE_LIMIT_S`.
 fn wait_for_work(waiters: &Waiters) {
     if LOOPS_UNDER_WAY.with(Cell::get) == 0 {
         let mut idle_since: Option<Instant> = None;
