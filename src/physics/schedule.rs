@@ -4,14 +4,17 @@
 //! `step::PAIR_CHUNK`) and no sum crosses a chunk boundary in a
 //! thread-dependent order, so which thread runs a chunk, and when, is free.
 //!
-//! Why (measured on the bench drum, 2 threads, `benches/paired.py`): with
-//! rayon's defaults, every pass handed its ~30 chunks out anew, so a
-//! particle's data moved from one core's cache to the other's between
-//! passes, and the second thread, having found no work between two passes,
-//! went to sleep and had to be woken for the next (two threads gave 1.25 to
-//! 1.5 times one thread's speed, where two one-thread runs side by side
-//! each kept their full speed). Two changes, in the manner of an OpenMP
-//! static schedule with an active wait policy:
+//! Why (measured on the bench drum, 2 threads, `benches/paired.py`): two
+//! threads gave 1.25 to 1.5 times one thread's speed, where two one-thread
+//! runs side by side each kept their full speed. With rayon's defaults the
+//! second thread, having found no work between two passes, goes to sleep
+//! and has to be woken for the next; and each pass hands its ~30 chunks
+//! out anew. Two changes, in the manner of an OpenMP static schedule with
+//! an active wait policy (paired over rayon's defaults: the active wait
+//! alone 0.974 of the step's time, one block per thread on top of it 0.940,
+//! both 0.868 in a later set of rounds; one block per thread alone had
+//! changed nothing on 2026-12-23, when 97.7 % of the chunks already ran on
+//! the thread that ran them in the pass before):
 //!
 //! - [`chunks_per_task`]: a pass over its chunks is cut into one
 //!   contiguous block per thread (when the thread count is a power of two,

@@ -664,9 +664,9 @@ pub struct Engine {
     pub guard_mode: GuardMode,
     /// The near skin of pass 3's near lists [m] (`NearPairs`; a cache's
     /// size, so any value >= 0 gives the same bits, also when changed
-    /// between steps: lists made with another skin are made again): [`NEAR_SKIN_PER_SKIN`]
-    /// of the Verlet skin unless set otherwise (`drum bench
-    /// --near-skin-per-skin`, tests).
+    /// between steps: lists made with another skin are made again):
+    /// [`NEAR_SKIN_PER_SKIN`] of the Verlet skin unless set otherwise
+    /// (`drum bench --near-skin-per-skin`, tests).
     pub near_skin: f64,
     guard: GuardTables,
     work: Workspace,
@@ -1287,7 +1287,6 @@ impl Engine {
                 |(c, (((((xs, vs), ws), hits), counts), risks))| -> (bool, bool, u64) {
                     let mut far = !have_reference || !have_bounds;
                     let mut risky = false;
-
                     // This chunk's particles, every slice of the same length,
                     // so that the loop needs no bounds checks.
                     let (first, len) = (c * chunk, xs.len());
@@ -1583,8 +1582,6 @@ impl Engine {
                     // only between two wet particles, `ContactModel::
                     // wet_between`, and a checkpoint that says otherwise is
                     // refused, `Snapshot::to_state`.)
-                    // The listing visits the chunk's near pairs alone (see
-                    // `NearPairs`), having made their list first if stale.
                     if make_near {
                         *near_count =
                             make_near_list(p, pairs, hist, slot, next, near_skin, near_list) as u16;
