@@ -59,7 +59,7 @@ use super::damping::{self, DampingTreatment, GuardMode, GuardScale};
 use super::neighbours::{NeighbourList, PairIndex, SECOND};
 use super::pair_lanes::{self, DryLinear, LANES};
 use super::schedule::chunks_per_task;
-use super::sweep::{self, SweepOrder};
+use super::sweep::{self, InteractingInOrder, SweepOrder};
 use crate::config::Params;
 use crate::geometry::{DrumMesh, FacetHit, Feature, MAX_WALL_HITS};
 use crate::model::state::{permuted, PairHistory, Particles, WallContacts, MAX_WALL_CONTACTS};
@@ -483,6 +483,8 @@ pub struct Workspace {
     /// The dashpot sweep's fixed order (made at the first sweep after each
     /// build; `dashpot_sweep` only).
     sweep_order: SweepOrder,
+    /// The dashpot sweep's interacting pairs of this step, in its order.
+    sweep_interacting: InteractingInOrder,
     /// The velocities and spins the sweep's visits move (storage order;
     /// the half-step ones before it), read by the facet visits of pass 6.
     sweep_velocity: Vec<Vec3>,
@@ -1972,6 +1974,7 @@ impl Engine {
             &work.pair_slot,
             &work.guard_factor,
             &work.sweep_order,
+            &mut work.sweep_interacting,
             &mut work.sweep_velocity,
             &mut work.sweep_angular_velocity,
         );

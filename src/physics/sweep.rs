@@ -43,8 +43,10 @@
 
 use super::contact::{swept_correction, ContactLaw, ContactModel, ContactPoint, PairForce};
 use super::damping::GuardScale;
+use super::schedule::chunks_per_task;
 use crate::model::state::{PairHistory, Particles};
 use crate::model::Vec3;
+use rayon::prelude::*;
 
 /// The order of the sweep's pair visits, made at every neighbour build: it
 /// depends on particle ids only, never on the storage order.
@@ -73,6 +75,18 @@ impl SweepOrder {
     }
 }
 
+/// How many entries of the sweep order one task lists at a time
+/// (`sweep_pairs`); the list is the same whatever the split.
+const ORDER_CHUNK: usize = 2048;
+
+/// The interacting pairs of a step in the sweep's order, listed before its
+/// visits: one list per chunk of [`ORDER_CHUNK`] entries of the order,
+/// kept between steps so that no step allocates.
+#[derive(Debug, Clone, Default)]
+pub struct InteractingInOrder {
+    chunks: Vec<Vec<u32>>,
+}
+
 /// Step 2 of the module doc over every interacting pair, in `order`. On
 /// entry `history` holds the trial springs of this step and `forces` the
 /// explicit forces (of the interacting pairs, each at its slot
@@ -94,10 +108,30 @@ pub fn sweep_pairs(
     slots: &[u32],
     factors: &[GuardScale],
     order: &SweepOrder,
+    interacting: &mut InteractingInOrder,
     velocity: &mut [Vec3],
     angular_velocity: &mut [Vec3],
 ) {
     let dt = model.dt;
+    // The interacting pairs in the order, listed in parallel (a slot lookup
+    // per candidate, about one in ten interacts), so that the sequential
+    // visits go through those pairs only.
+    let chunks = order.pairs.len().div_ceil(ORDER_CHUNK);
+    interacting.chunks.resize_with(chunks, Vec::new);
+    order
+        .pairs
+        .par_chunks(ORDER_CHUNK)
+        .zip(interacting.chunks.par_iter_mut())
+        .with_min_len(chunks_per_task(order.pairs.len(), ORDER_CHUNK))
+        .for_each(|(entries, listed)| {
+            listed.clear();
+            listed.extend(
+                entries
+                    .iter()
+                    .copied()
+                    .filter(|&pair| slots[pair as usize] != super::step::NO_SLOT),
+            );
+        });
     let (v, w) = (velocity, angular_velocity);
     // The change of particle k's velocity and spin over dt under a pair force: +f
     // on the pair's first particle, -f on its second (`sign`), and the torque
@@ -107,12 +141,9 @@ pub fn sweep_pairs(
         *v += f.force * (sign * dt / p.mass[k]);
         *w -= f.n_cross_ft * (p.radius[k] * dt / p.inertia[k]);
     };
-    for &pair in &order.pairs {
+    for &pair in interacting.chunks.iter().flatten() {
         let pair = pair as usize;
         let slot = slots[pair];
-        if slot == super::step::NO_SLOT {
-            continue;
-        }
         let [i, j] = pairs[pair];
         let (i, j) = (i as usize, j as usize);
         let d = p.position[i] - p.position[j];
