@@ -32,10 +32,12 @@
 //!    contacts (which touch no other particle) and kicks, so the stored
 //!    forces are the contacts' total forces.
 //!
-//! The sweep is sequential, in one thread: a visit's result depends on the
-//! visits before it, and a fixed order is what makes the state the same bits
-//! on any number of threads and after a resume (the order is not the storage
-//! order, which changes at neighbour builds). The order is a choice of the
+//! The visits are sequential, in one thread (only the listing of the
+//! interacting pairs in the order before them is parallel, which changes
+//! nothing): a visit's result depends on the visits before it, and a fixed
+//! order is what makes the state the same bits on any number of threads and
+//! after a resume (the order is not the storage order, which changes at
+//! neighbour builds). The order is a choice of the
 //! splitting, not of the law: its effect vanishes with dt as the explicit
 //! update's error does. The springs stay explicit, so the stability sums
 //! hold the springs alone (`DampingTreatment::Swept`) and the guard scales a
@@ -87,6 +89,35 @@ pub struct InteractingInOrder {
     chunks: Vec<Vec<u32>>,
 }
 
+impl InteractingInOrder {
+    /// Lists the pairs of `order` that interact (`slots[pair]` is not
+    /// `step::NO_SLOT`), in parallel over fixed chunks of the order (a slot
+    /// lookup per candidate; about one in ten interacts).
+    pub fn list(&mut self, order: &SweepOrder, slots: &[u32]) {
+        let chunks = order.pairs.len().div_ceil(ORDER_CHUNK);
+        self.chunks.resize_with(chunks, Vec::new);
+        order
+            .pairs
+            .par_chunks(ORDER_CHUNK)
+            .zip(self.chunks.par_iter_mut())
+            .with_min_len(chunks_per_task(order.pairs.len(), ORDER_CHUNK))
+            .for_each(|(entries, listed)| {
+                listed.clear();
+                listed.extend(
+                    entries
+                        .iter()
+                        .copied()
+                        .filter(|&pair| slots[pair as usize] != super::step::NO_SLOT),
+                );
+            });
+    }
+
+    /// The pairs listed, in the order's sequence.
+    pub fn pairs(&self) -> impl Iterator<Item = &u32> {
+        self.chunks.iter().flatten()
+    }
+}
+
 /// Step 2 of the module doc over every interacting pair, in `order`. On
 /// entry `history` holds the trial springs of this step and `forces` the
 /// explicit forces (of the interacting pairs, each at its slot
@@ -113,25 +144,7 @@ pub fn sweep_pairs(
     angular_velocity: &mut [Vec3],
 ) {
     let dt = model.dt;
-    // The interacting pairs in the order, listed in parallel (a slot lookup
-    // per candidate, about one in ten interacts), so that the sequential
-    // visits go through those pairs only.
-    let chunks = order.pairs.len().div_ceil(ORDER_CHUNK);
-    interacting.chunks.resize_with(chunks, Vec::new);
-    order
-        .pairs
-        .par_chunks(ORDER_CHUNK)
-        .zip(interacting.chunks.par_iter_mut())
-        .with_min_len(chunks_per_task(order.pairs.len(), ORDER_CHUNK))
-        .for_each(|(entries, listed)| {
-            listed.clear();
-            listed.extend(
-                entries
-                    .iter()
-                    .copied()
-                    .filter(|&pair| slots[pair as usize] != super::step::NO_SLOT),
-            );
-        });
+    interacting.list(order, slots);
     let (v, w) = (velocity, angular_velocity);
     // The change of particle k's velocity and spin over dt under a pair force: +f
     // on the pair's first particle, -f on its second (`sign`), and the torque
@@ -141,7 +154,7 @@ pub fn sweep_pairs(
         *v += f.force * (sign * dt / p.mass[k]);
         *w -= f.n_cross_ft * (p.radius[k] * dt / p.inertia[k]);
     };
-    for &pair in interacting.chunks.iter().flatten() {
+    for &pair in interacting.pairs() {
         let pair = pair as usize;
         let slot = slots[pair];
         let [i, j] = pairs[pair];
@@ -205,4 +218,53 @@ pub fn visit_facet(
     *v += f.force * (dt / mass);
     *w -= f.n_cross_ft * (radius * dt / inertia);
     f
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::physics::step::NO_SLOT;
+
+    /// The listing gives the interacting pairs of the order, in its
+    /// sequence, whatever the thread count: over an order of several
+    /// chunks (and a short last one), with slots at irregular places.
+    #[test]
+    fn the_listing_keeps_every_interacting_pair_in_the_orders_sequence() {
+        let n = 5 * ORDER_CHUNK + 77;
+        // A permutation of 0..n as the order, as `SweepOrder::new` makes.
+        let order = SweepOrder {
+            pairs: (0..n as u32).map(|k| (k * 7919) % n as u32).collect(),
+            build: 1,
+        };
+        let slots: Vec<u32> = (0..n as u32)
+            .map(|k| {
+                if k % 11 == 3 || k % 13 == 0 {
+                    k
+                } else {
+                    NO_SLOT
+                }
+            })
+            .collect();
+        let want: Vec<u32> = order
+            .pairs
+            .iter()
+            .copied()
+            .filter(|&k| slots[k as usize] != NO_SLOT)
+            .collect();
+        // About one in six interacts, in every one of the order's 6 chunks.
+        assert!(want.len() > n / 8);
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut listed = InteractingInOrder::default();
+            // Twice, as steps reuse the lists.
+            for _ in 0..2 {
+                pool.install(|| listed.list(&order, &slots));
+                let got: Vec<u32> = listed.pairs().copied().collect();
+                assert_eq!(got, want, "{threads} threads");
+            }
+        }
+    }
 }
