@@ -10,7 +10,9 @@
 # checkpoint it was made from), and one timing.XXXXXX directory of logs per call. ROUNDS default 3.
 # Both codes time the checkpoint's own dt. LIGGGHTS integrates the paper's constant dashpots
 # explicitly, and is stable only at a dt about 5 times below the 2.5e-8 s that drum's dashpot
-# sweep runs (benches/peers/README.md, "The wet comparison"): give it a checkpoint at such a dt.
+# sweep runs (benches/peers/README.md, "The wet comparison"): give it a checkpoint at such a dt,
+# made under the sweep so that drum scales nothing either, e.g.
+#   drum resume WETTED.h5 --dt 5e-9 --guard dashpot_sweep --until-rotation R --checkpoint-every 100steps
 # Environment:
 #   DRUM    : the drum binary (default target/release/drum)
 #   PYTHON  : a python3 with h5py and numpy for the conversion (default the repository's .venv)
