@@ -14,20 +14,29 @@
 # (default a new temporary directory) receives small.json, large.json (`drum bench --json`)
 # and small.log, large.log.
 # Environment: DRUM (default target/release/drum), THREADS (default "1,2"),
-# STEPS_SMALL (default 10000), STEPS_LARGE (default 1000). The untimed pour of 100,000
-# particles dominates the cost (about 35 minutes of one core in 2026-12). Run it on an
-# otherwise idle machine.
+# STEPS_SMALL (default 10000), STEPS_LARGE (default 1000), LARGE (the large drum's config,
+# default benches/bench-100k.toml; benches/bench-100k-long.toml grows the drum along its axis
+# only, keeping the bench bed's depth), SMALL_FROM / LARGE_FROM (checkpoints to time from
+# instead of pouring: e.g. both at the same step after spin-up, `drum run CONFIG
+# --checkpoint-every 6070steps --rotations 0.07`). The untimed pour of 100,000 particles
+# dominates the cost (about 35 minutes of one core in 2026-12). Run it on an otherwise idle
+# machine.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 WARM=${1:-0.1}
 OUT=${2:-$(mktemp -d)}
 DRUM=${DRUM:-$here/../target/release/drum}
+LARGE=${LARGE:-$here/bench-100k.toml}
 THREADS=${THREADS:-1,2}
 mkdir -p "$OUT"
 echo "# scaling: $(date -u +%FT%TZ), $(nproc) cores, drum $("$DRUM" --version), commit $(git -C "$here" rev-parse --short HEAD 2>/dev/null || echo '?'), warm $WARM rotations, out $OUT"
-"$DRUM" bench --preset bench-liggghts --warm-rotations "$WARM" --threads "$THREADS" \
+# Each drum from its checkpoint when one is given (SMALL_FROM, LARGE_FROM), else poured,
+# settled, spun up and warmed WARM rotations here.
+if [ -n "${SMALL_FROM:-}" ]; then small=(--from "$SMALL_FROM"); else small=(--preset bench-liggghts --warm-rotations "$WARM"); fi
+if [ -n "${LARGE_FROM:-}" ]; then large=(--from "$LARGE_FROM"); else large=(--config "$LARGE" --warm-rotations "$WARM"); fi
+"$DRUM" bench "${small[@]}" --threads "$THREADS" \
   --steps "${STEPS_SMALL:-10000}" --json "$OUT/small.json" | tee "$OUT/small.log" | grep -E '^threads=|phases|memory'
-"$DRUM" bench --config "$here/bench-100k.toml" --warm-rotations "$WARM" --threads "$THREADS" \
+"$DRUM" bench "${large[@]}" --threads "$THREADS" \
   --steps "${STEPS_LARGE:-1000}" --json "$OUT/large.json" | tee "$OUT/large.log" | grep -E '^threads=|phases|memory'
 python3 - "$OUT" <<'PY'
 import json, sys
