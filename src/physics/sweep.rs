@@ -37,9 +37,8 @@
 //! nothing): a visit's result depends on the visits before it, and a fixed
 //! order is what makes the state the same bits on any number of threads and
 //! after a resume (the order is not the storage order, which changes at
-//! neighbour builds). The order is a choice of the
-//! splitting, not of the law: its effect vanishes with dt as the explicit
-//! update's error does. The springs stay explicit, so the stability sums
+//! neighbour builds). The order is a choice of the splitting, not of the
+//! law: its effect vanishes with dt as the explicit update's error does. The springs stay explicit, so the stability sums
 //! hold the springs alone (`DampingTreatment::Swept`) and the guard scales a
 //! spring only where their own share exceeds the limit (reported as always).
 
@@ -92,7 +91,7 @@ pub struct InteractingInOrder {
 impl InteractingInOrder {
     /// Lists the pairs of `order` that interact (`slots[pair]` is not
     /// `step::NO_SLOT`), in parallel over fixed chunks of the order (a slot
-    /// lookup per candidate; about one in ten interacts).
+    /// lookup per candidate; in the wet `paper` flow about 6 % interact).
     pub fn list(&mut self, order: &SweepOrder, slots: &[u32]) {
         let chunks = order.pairs.len().div_ceil(ORDER_CHUNK);
         self.chunks.resize_with(chunks, Vec::new);
