@@ -1,11 +1,13 @@
 #!/bin/bash
-# Per-particle throughput of the 100,000-particle bench drum (benches/bench-100k.toml,
-# the bench bed scaled up by 2.71) against the 5000-particle one (the `bench-liggghts`
-# preset), at the same flow stage: each is poured, settled, spun up and turned
-# WARM_ROTATIONS untimed by `drum bench`, then timed. Prints each bench's result lines,
-# then per thread count the ratio (particle-steps/s of 100,000) / (that of 5000) and
-# each drum's peak memory per particle, the pairs per particle of each drum and the ratio of
-# contact-steps per second (the 100,000-particle bed holds more contacts per particle).
+# Per-particle throughput of a 100,000-particle bench drum (LARGE: benches/bench-100k.toml,
+# the bench bed scaled up by 2.71, or benches/bench-100k-long.toml, grown along the axis only)
+# against the 5000-particle one (the `bench-liggghts` preset), at the same flow stage: each is
+# poured, settled, spun up and turned WARM_ROTATIONS untimed by `drum bench`, then timed, or
+# timed from the checkpoints SMALL_FROM / LARGE_FROM. Prints each bench's result lines, then
+# per thread count the ratio (particle-steps/s of 100,000) / (that of 5000) and each drum's
+# peak memory per particle, the pairs per particle of each drum and the ratio of
+# contact-steps per second (the isotropic 100,000-particle bed holds more contacts per
+# particle). Give both the same number of steps where the flow changes fast (spin-up).
 # Issue #13 asks for a particle-step ratio of at least 0.8.
 #
 #   benches/scaling.sh [WARM_ROTATIONS] [OUT_DIR]
@@ -29,7 +31,7 @@ DRUM=${DRUM:-$here/../target/release/drum}
 LARGE=${LARGE:-$here/bench-100k.toml}
 THREADS=${THREADS:-1,2}
 mkdir -p "$OUT"
-echo "# scaling: $(date -u +%FT%TZ), $(nproc) cores, drum $("$DRUM" --version), commit $(git -C "$here" rev-parse --short HEAD 2>/dev/null || echo '?'), warm $WARM rotations, out $OUT"
+echo "# scaling: $(date -u +%FT%TZ), $(nproc) cores, drum $("$DRUM" --version), commit $(git -C "$here" rev-parse --short HEAD 2>/dev/null || echo '?'), large $LARGE, warm $WARM rotations (SMALL_FROM=${SMALL_FROM:-} LARGE_FROM=${LARGE_FROM:-}), out $OUT"
 # Each drum from its checkpoint when one is given (SMALL_FROM, LARGE_FROM), else poured,
 # settled, spun up and warmed WARM rotations here.
 if [ -n "${SMALL_FROM:-}" ]; then small=(--from "$SMALL_FROM"); else small=(--preset bench-liggghts --warm-rotations "$WARM"); fi
@@ -54,7 +56,7 @@ small, large = speeds("small"), speeds("large")
 for t in sorted(small):
     if t in large:
         print(f"threads={t}: 5000 {small[t]:.3e}, 100000 {large[t]:.3e} particle-steps/s, ratio {large[t] / small[t]:.3f}")
-# The larger bed is denser (more contacts per particle), so its particle-steps
+# The isotropic larger bed is denser (more contacts per particle), so its particle-steps
 # cost more work: the ratio per interacting pair says how much of the gap is that.
 contacts = {name: per_particle(name, "interacting_pairs_per_particle") for name in docs}
 candidates = {name: per_particle(name, "candidate_pairs_per_particle") for name in docs}

@@ -54,11 +54,12 @@ peer_workdir() {
   (cd "$d" && pwd)
 }
 
-# peer_empty <who> <dir>: fail unless <dir> is empty (the scripts never overwrite or delete
-# files they did not create)
+# peer_empty <who> <dir> [<marker>]: fail unless <dir> is empty (the scripts never overwrite or
+# delete files they did not create); <marker> (default flow_state.data) is the file whose
+# absence means the state was not completed
 peer_empty() {
   if [ -n "$(ls -A "$2")" ]; then
-    echo "$1: $2 is not empty and has no flow_state.data (an interrupted run?);" \
+    echo "$1: $2 is not empty and has no ${3:-flow_state.data} (an interrupted run?);" \
          "give a new or empty directory (nothing is deleted or overwritten)" >&2
     return 1
   fi

@@ -38,9 +38,10 @@
 //! order is what makes the state the same bits on any number of threads and
 //! after a resume (the order is not the storage order, which changes at
 //! neighbour builds). The order is a choice of the splitting, not of the
-//! law: its effect vanishes with dt as the explicit update's error does. The springs stay explicit, so the stability sums
-//! hold the springs alone (`DampingTreatment::Swept`) and the guard scales a
-//! spring only where their own share exceeds the limit (reported as always).
+//! law: its effect vanishes with dt as the explicit update's error does. The
+//! springs stay explicit, so the stability sums hold the springs alone
+//! (`DampingTreatment::Swept`) and the guard scales a spring only where their
+//! own share exceeds the limit (reported as always).
 
 use super::contact::{swept_correction, ContactLaw, ContactModel, ContactPoint, PairForce};
 use super::damping::GuardScale;
@@ -252,6 +253,18 @@ mod tests {
             .collect();
         // About one in six interacts, in every one of the order's 6 chunks.
         assert!(want.len() > n / 8);
+        // After a neighbour build the order can be shorter: no list of the
+        // longer one may be left over.
+        let short = SweepOrder {
+            pairs: order.pairs[..2 * ORDER_CHUNK + 5].to_vec(),
+            build: 2,
+        };
+        let want_short: Vec<u32> = short
+            .pairs
+            .iter()
+            .copied()
+            .filter(|&k| slots[k as usize] != NO_SLOT)
+            .collect();
         for threads in [1, 2, 3] {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
@@ -264,6 +277,9 @@ mod tests {
                 let got: Vec<u32> = listed.pairs().copied().collect();
                 assert_eq!(got, want, "{threads} threads");
             }
+            pool.install(|| listed.list(&short, &slots));
+            let got: Vec<u32> = listed.pairs().copied().collect();
+            assert_eq!(got, want_short, "{threads} threads, a shorter order");
         }
     }
 }
