@@ -245,12 +245,12 @@ mod tests {
                 }
             })
             .collect();
-        let want: Vec<u32> = order
-            .pairs
-            .iter()
-            .copied()
-            .filter(|&k| slots[k as usize] != NO_SLOT)
-            .collect();
+        // What one loop over the order that skips the pairs without a slot visits.
+        let serial = |order: &SweepOrder| -> Vec<u32> {
+            let has_slot = |k: &u32| slots[*k as usize] != NO_SLOT;
+            order.pairs.iter().copied().filter(has_slot).collect()
+        };
+        let want = serial(&order);
         // About one in six interacts, in every one of the order's 6 chunks.
         assert!(want.len() > n / 8);
         // After a neighbour build the order can be shorter: no list of the
@@ -259,12 +259,7 @@ mod tests {
             pairs: order.pairs[..2 * ORDER_CHUNK + 5].to_vec(),
             build: 2,
         };
-        let want_short: Vec<u32> = short
-            .pairs
-            .iter()
-            .copied()
-            .filter(|&k| slots[k as usize] != NO_SLOT)
-            .collect();
+        let want_short = serial(&short);
         for threads in [1, 2, 3] {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
