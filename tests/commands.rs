@@ -270,8 +270,10 @@ fn bench_reports_speed_and_phases() {
         &[
             "--config",
             cfg.to_str().unwrap(),
+            // (Three timings, so that the start state is restored from a
+            // kept copy twice: once cloned, once moved.)
             "--threads",
-            "1,2",
+            "1,2,1",
             "--steps",
             "300",
             "--warm-rotations",
@@ -282,7 +284,7 @@ fn bench_reports_speed_and_phases() {
     );
     let doc = json_of(&json);
     let results = doc["results"].as_array().unwrap();
-    assert_eq!(results.len(), 2);
+    assert_eq!(results.len(), 3);
     assert_eq!(results[1]["threads"], 2);
     assert!(results[0]["particle_steps_per_s"].as_f64().unwrap() > 0.0);
     assert!(results[0]["phases_s"]["pair_forces"].as_f64().unwrap() >= 0.0);
@@ -292,11 +294,13 @@ fn bench_reports_speed_and_phases() {
         "candidate_pairs_per_particle",
         "interacting_pairs_per_particle",
     ] {
-        assert_eq!(
-            per_particle(&results[0], key),
-            per_particle(&results[1], key),
-            "{key}"
-        );
+        for later in &results[1..] {
+            assert_eq!(
+                per_particle(&results[0], key),
+                per_particle(later, key),
+                "{key}"
+            );
+        }
     }
     let candidates = per_particle(&results[0], "candidate_pairs_per_particle");
     let interacting = per_particle(&results[0], "interacting_pairs_per_particle");
@@ -308,7 +312,7 @@ fn bench_reports_speed_and_phases() {
     assert!(doc["peak_resident_bytes"].as_u64().unwrap() > 1_000_000);
     assert!(dir.join("cache/drum/speed.toml").is_file());
     let text = String::from_utf8_lossy(&o.stdout);
-    assert_eq!(text.matches("threads=").count(), 2, "{text}");
+    assert_eq!(text.matches("threads=").count(), 3, "{text}");
     assert!(text.contains("phases [s]: kick+drift"), "{text}");
     let last = text
         .lines()

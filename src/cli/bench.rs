@@ -138,12 +138,21 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
     let mut last = 0.0;
     let mut measured: Vec<(usize, f64)> = Vec::new();
     let mut results: Vec<serde_json::Value> = Vec::new();
-    let start_state = sim.state.clone();
-    let start_engine = sim.engine.clone();
-    for &t in &threads {
+    // Every thread count starts from the same state: a copy is kept only
+    // when there is a next one to restore it for (so that the peak memory
+    // of a single timing is the simulation's own).
+    let mut start = (threads.len() > 1).then(|| (sim.state.clone(), sim.engine.clone()));
+    for (k, &t) in threads.iter().enumerate() {
         let pool = thread_pool(Some(t))?;
-        sim.state = start_state.clone();
-        sim.engine = start_engine.clone();
+        if k > 0 {
+            let (state, engine) = if k + 1 == threads.len() {
+                start.take()
+            } else {
+                start.clone()
+            }
+            .expect("a copy is kept for every thread count after the first");
+            (sim.state, sim.engine) = (state, engine);
+        }
         sim.totals = Default::default();
         // The guard's tally counts the interacting pair-steps (see below).
         sim.guard = Default::default();
@@ -213,9 +222,14 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
     let peak = peak_resident_bytes();
     if let Some(b) = peak {
         println!(
-            "peak resident memory {:.1} MB, {:.0} bytes per particle (VmHWM, whole process)",
+            "peak resident memory {:.1} MB, {:.0} bytes per particle (VmHWM, whole process{})",
             b as f64 / 1e6,
-            b as f64 / n as f64
+            b as f64 / n as f64,
+            if threads.len() > 1 {
+                ", with a copy of the start state for the next thread count"
+            } else {
+                ""
+            }
         );
     }
     if let Some(path) = &args.json {
