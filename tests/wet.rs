@@ -230,9 +230,6 @@ fn resampling_the_raw_events_equals_sampling_in_flight() {
     }
 }
 
-/// The Verlet skin only decides when the neighbour list is rebuilt, and the
-/// forces do not depend on that (`physics/neighbours.rs`): runs with three
-/// skins rebuild at different steps and end with the same bits.
 /// A small wet drum: the quick preset's 300 particles, 40 of the seed
 /// granule and 60 free wet ones wetted at 0.2 rotation.
 fn small_wet_quick() -> config::Config {
@@ -245,6 +242,9 @@ fn small_wet_quick() -> config::Config {
     c
 }
 
+/// The Verlet skin only decides when the neighbour list is rebuilt, and the
+/// forces do not depend on that (`physics/neighbours.rs`): runs with three
+/// skins rebuild at different steps and end with the same bits.
 #[test]
 fn the_skin_changes_when_the_list_is_rebuilt_and_no_bit_of_the_state() {
     let run = |skin: f64| {

@@ -82,6 +82,12 @@ peer_flow_steps() {
     }'
 }
 
+# drum_result_lines: read `drum bench` output on stdin, print one `drum ranks=<t>
+# particle_steps_per_s=<value>` line per thread count (the format summarize.py reads)
+drum_result_lines() {
+  awk '/^threads=/ { print "drum ranks=" substr($1, 9) " " $NF }'
+}
+
 # peer_loop_line <code> <log> <expected atoms>: print the result line of the last
 # "Loop time of <wall> on <np> procs for <steps> steps with <atoms> atoms" in <log>
 peer_loop_line() {

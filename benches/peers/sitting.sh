@@ -15,6 +15,7 @@
 # stdout: every result line as it comes, then a summary table. Run on an otherwise idle machine.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
+. "$here/common.sh"
 L=${1:?usage: sitting.sh LIGGGHTS_WORKDIR LAMMPS_WORKDIR [ROUNDS]}
 M=${2:?usage: sitting.sh LIGGGHTS_WORKDIR LAMMPS_WORKDIR [ROUNDS]}
 ROUNDS=${3:-3}
@@ -28,7 +29,7 @@ if [ -n "${DRUM_FROM:-}" ]; then drum_args+=(--from "$DRUM_FROM"); else drum_arg
 echo "# sitting: $(date -u +%FT%TZ), $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg), drum $("$DRUM" --version 2>/dev/null || echo '?'), commit $(git -C "$here" rev-parse --short HEAD 2>/dev/null || echo '?')"
 for round in $(seq 1 "$ROUNDS"); do
   echo "# round $round"
-  "$DRUM" "${drum_args[@]}" | awk '/^threads=/ { print "drum ranks=" substr($1, 9) " " $NF }' | tee -a "$lines"
+  "$DRUM" "${drum_args[@]}" | drum_result_lines | tee -a "$lines"
   "$here/liggghts_timing.sh" "$L" 2>/dev/null | tee -a "$lines"
   "$here/lammps_timing.sh" "$M" 2>/dev/null | tee -a "$lines"
 done

@@ -62,7 +62,7 @@ echo "# wet sitting: $(date -u +%FT%TZ), $(nproc) cores, load $(cut -d' ' -f1-3 
 for round in $(seq 1 "$ROUNDS"); do
   echo "# round $round"
   "$DRUM" bench --from "$CKPT" --threads "$(tr ' ' ',' <<<"$THREADS")" --steps "$NSTEPS" \
-    | awk '/^threads=/ { print "drum ranks=" substr($1, 9) " " $NF }' | tee -a "$lines"
+    | drum_result_lines | tee -a "$lines"
   for np in $THREADS; do
     log=log.r$round.np$np
     (cd "$logdir" && "${MPIRUN[@]}" -np "$np" liggghts -in liggghts_wet_time.in -log "$log" \

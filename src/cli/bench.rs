@@ -144,13 +144,13 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
     let mut start = (threads.len() > 1).then(|| (sim.state.clone(), sim.engine.clone()));
     for (k, &t) in threads.iter().enumerate() {
         let pool = thread_pool(Some(t))?;
-        if k > 0 {
-            let (state, engine) = if k + 1 == threads.len() {
-                start.take()
-            } else {
-                start.clone()
-            }
-            .expect("a copy is kept for every thread count after the first");
+        // (Moved out for the last thread count, cloned for the others.)
+        let restore = match k {
+            0 => None,
+            k if k + 1 == threads.len() => start.take(),
+            _ => start.clone(),
+        };
+        if let Some((state, engine)) = restore {
             (sim.state, sim.engine) = (state, engine);
         }
         sim.totals = Default::default();

@@ -6,7 +6,9 @@
 //!
 //! Why (measured on the bench drum, 2 threads, `benches/paired.py`): two
 //! threads gave 1.25 to 1.5 times one thread's speed, where two one-thread
-//! runs side by side each kept their full speed. With rayon's defaults the
+//! runs side by side each kept their full speed (on 2026-12-23; at other
+//! times the host slows either vCPU while the other works, whatever runs
+//! there: benches/SPEED_LOG.md, 2026-12-24 10:21). With rayon's defaults the
 //! second thread, having found no work between two passes, goes to sleep
 //! and has to be woken for the next; and each pass hands its ~30 chunks
 //! out anew. Two changes, in the manner of an OpenMP static schedule with
@@ -19,9 +21,9 @@
 //! - [`chunks_per_task`]: a pass over its chunks is cut into one
 //!   contiguous block per thread (when the thread count is a power of two,
 //!   which rayon's halving splits give exactly; else chunk by chunk), so
-//!   that block b of every
-//!   pass covers about the same particles, and pairs of those particles (the
-//!   storage is sorted by cell, `neighbours`), and tends to stay on one core;
+//!   that block b of every pass covers about the same particles, and pairs
+//!   of those particles (the storage is sorted by cell, `neighbours`), and
+//!   tends to stay on one core;
 //! - [`with_workers_awake`]: while a loop of steps runs, the pool's other
 //!   threads wait for the next pass by looking for work, not by sleeping.
 //!
