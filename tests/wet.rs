@@ -7,6 +7,7 @@ use drum::config::{self, resolve, Params};
 use drum::granule;
 use drum::model::hash::state_blake3;
 use drum::model::{State, Vec3};
+use drum::physics::damping::GuardMode;
 use drum::physics::laws::NormalLaw;
 use drum::physics::{ContactModel, DampingTreatment, Engine};
 use drum::scenario::custom::{facing_pair, refresh_forces};
@@ -240,6 +241,36 @@ fn small_wet_quick() -> config::Config {
     w.seed_granule = 40;
     w.free_wet = 60;
     c
+}
+
+/// The fused passes of `Simulation::run_steps` (each step's pass 6 done by
+/// the next step's pass 1) in the wet flow, under the `uniform` guard and
+/// under the dashpot sweep, whose facet visits pass 6 makes: the bits of
+/// steps done one at a time, granule tracking included.
+#[test]
+fn fused_passes_give_the_bits_of_single_steps_in_the_wet_flow() {
+    let c = small_wet_quick();
+    let (sim, _) = common::pour_and_rotate(resolve(&c).unwrap(), c.seed, 1, 0.3);
+    assert!(sim.state.wetting.is_some());
+    for guard in [GuardMode::Uniform, GuardMode::DashpotSweep] {
+        let mut c = c.clone();
+        c.time.guard = guard;
+        c.time.wet_guard = None;
+        let params = resolve(&c).unwrap();
+        let mut fused = Simulation::from_state(params.clone(), sim.state.clone(), sim.seed);
+        let mut single = Simulation::from_state(params, sim.state.clone(), sim.seed);
+        fused.run_steps(1200).unwrap();
+        for _ in 0..1200 {
+            single.run_steps(1).unwrap();
+        }
+        assert!(fused.totals.times.gather_kick_drift > 0.0);
+        assert_eq!(
+            state_blake3(&fused.state),
+            state_blake3(&single.state),
+            "{guard:?}"
+        );
+        assert_eq!(fused.events.len(), single.events.len(), "{guard:?}");
+    }
 }
 
 /// The Verlet skin only decides when the neighbour list is rebuilt, and the

@@ -190,12 +190,13 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
                 "walls_and_sums": tm.walls_and_sums,
                 "rescale_and_commit": tm.rescale_and_commit,
                 "gather_and_kick": tm.gather_and_kick,
+                "gather_kick_drift": tm.gather_kick_drift,
                 "dashpot_sweep": tm.dashpot_sweep,
             },
         }));
         println!(
-            "  phases [s]: kick+drift {:.3}, neighbours {:.3}, pair forces {:.3}, walls+sums {:.3}, rescale+commit {:.3}, gather+kick {:.3}, dashpot sweep {:.3}",
-            tm.kick_and_drift, tm.neighbours, tm.pair_forces, tm.walls_and_sums, tm.rescale_and_commit, tm.gather_and_kick, tm.dashpot_sweep
+            "  phases [s]: kick+drift {:.3}, neighbours {:.3}, pair forces {:.3}, walls+sums {:.3}, rescale+commit {:.3}, gather+kick {:.3}, gather+kick+drift {:.3}, dashpot sweep {:.3}",
+            tm.kick_and_drift, tm.neighbours, tm.pair_forces, tm.walls_and_sums, tm.rescale_and_commit, tm.gather_and_kick, tm.gather_kick_drift, tm.dashpot_sweep
         );
     }
     if let Some(path) = super::speed_file() {

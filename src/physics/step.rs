@@ -44,6 +44,16 @@
 //!    visits each particle's facet contacts the same way inside its gather
 //!    (they touch no other particle) before the second half kick.
 //!
+//! Passes 6 and 1 are fused across the step boundary inside
+//! `Simulation::run_steps` ([`Engine::step_leaving_gather`]): each chunk of
+//! the next step's pass 1 first does this step's pass 6 for its particles,
+//! so that their fields are read once for both. Neither pass reads another
+//! particle's fields, so the arithmetic of every particle, and its order,
+//! is that of the two passes one after the other: the same bits. On the
+//! 100,000-particle drum, whose fields do not fit the caches, this took 7 %
+//! off the step (`benches/paired.py`, 3 rounds, 2026-12-24); on the
+//! 5,000-particle bench drum 1-2.5 %.
+//!
 //! No pass writes memory another thread reads in the same pass, and every sum
 //! runs in a fixed order over fixed chunks, so the result is bitwise
 //! independent of the number of threads. Which thread runs which chunks is
@@ -77,6 +87,9 @@ pub struct PhaseTimes {
     pub walls_and_sums: f64,
     pub rescale_and_commit: f64,
     pub gather_and_kick: f64,
+    /// Pass 6 of the step before and pass 1 of this one, fused
+    /// (`Engine::step_leaving_gather`); those two are then zero.
+    pub gather_kick_drift: f64,
     /// The dashpot sweep's pair visits (`dashpot_sweep` guard only; its
     /// facet visits are timed in `gather_and_kick`, where they happen).
     pub dashpot_sweep: f64,
@@ -90,6 +103,7 @@ impl std::ops::AddAssign for PhaseTimes {
         self.walls_and_sums += o.walls_and_sums;
         self.rescale_and_commit += o.rescale_and_commit;
         self.gather_and_kick += o.gather_and_kick;
+        self.gather_kick_drift += o.gather_kick_drift;
         self.dashpot_sweep += o.dashpot_sweep;
     }
 }
@@ -672,6 +686,8 @@ pub struct Engine {
     pub near_skin: f64,
     guard: GuardTables,
     work: Workspace,
+    /// The last step's pass 6 is yet to be done (`step_leaving_gather`).
+    gather_pending: bool,
 }
 
 /// The near skin / the Verlet skin (`Engine::near_skin`). Measured on the
@@ -726,6 +742,258 @@ fn pair_at(
         scale,
         treatment,
     ))
+}
+
+/// Pass 1's inputs, shared by its chunks: the first half kick and drift,
+/// the facet contacts at the new positions, in the drum frame of this step,
+/// and each particle's risk.
+struct Drift<'a> {
+    dt: f64,
+    /// Lab frame to drum frame at this step.
+    to_drum: Rotation3<f64>,
+    mesh: &'a DrumMesh,
+    facets: &'a FacetCandidates,
+    /// dt/(2 m) and dt/(2 I) per particle (`Workspace::kick_factors`).
+    half_kick: &'a [[f64; 2]],
+    /// The positions at the last neighbour build (valid with `have_reference`).
+    have_reference: bool,
+    reference: &'a [Vec3],
+    /// The squared displacement since the build that makes a rebuild [m^2].
+    limit: f64,
+    /// Each particle's pair bound and risk without facets (valid with
+    /// `have_bounds`, i.e. after a build), and per class a facet contact's share.
+    have_bounds: bool,
+    pair_bound: &'a [f64],
+    risk_without_walls: &'a [bool],
+    wall_share: &'a [f64],
+    mass: &'a [f64],
+    radius: &'a [f64],
+    class: &'a [u8],
+}
+
+/// One particle chunk's fields as pass 1 reads and moves them.
+struct DriftChunk<'c> {
+    /// Storage index of the chunk's first particle.
+    first: usize,
+    xs: &'c mut [Vec3],
+    vs: &'c mut [Vec3],
+    ws: &'c mut [Vec3],
+    f: &'c [Vec3],
+    t: &'c [Vec3],
+    hits: &'c mut [[FacetHit; MAX_WALL_CONTACTS]],
+    counts: &'c mut [u8],
+    risks: &'c mut [bool],
+}
+
+impl Drift<'_> {
+    /// Pass 1 over one chunk: whether a particle moved far enough for a
+    /// rebuild, whether any is at risk, and the bits of the largest |v|^2.
+    fn chunk(&self, c: DriftChunk) -> (bool, bool, u64) {
+        let (have_reference, have_bounds, dt) = (self.have_reference, self.have_bounds, self.dt);
+        let mut far = !have_reference || !have_bounds;
+        let mut risky = false;
+        // This chunk's particles, every slice of the same length, so that
+        // the loop needs no bounds checks.
+        let (first, len) = (c.first, c.xs.len());
+        let range = first..first + len;
+        let (f, t) = (&c.f[..len], &c.t[..len]);
+        let (m, half_kick) = (&self.mass[range.clone()], &self.half_kick[range.clone()]);
+        let (r, class) = (&self.radius[range.clone()], &self.class[range.clone()]);
+        let listed = &self.facets.count[range.clone()];
+        let (xs, vs, ws) = (c.xs, &mut c.vs[..len], &mut c.ws[..len]);
+        let (hits, counts, risks) = (
+            &mut c.hits[..len],
+            &mut c.counts[..len],
+            &mut c.risks[..len],
+        );
+        let reference = if have_reference {
+            &self.reference[range.clone()]
+        } else {
+            &[]
+        };
+        let (pair_bound, risk_without_walls) = if have_bounds {
+            (
+                &self.pair_bound[range.clone()],
+                &self.risk_without_walls[range],
+            )
+        } else {
+            (&[][..], &[][..])
+        };
+        // Every particle: the kick and drift, and its risk as if it touched
+        // no facet.
+        for k in 0..len {
+            let (x, v, w) = (&mut xs[k], &mut vs[k], &mut ws[k]);
+            let [over_m, over_inertia] = half_kick[k];
+            *v += f[k] * over_m;
+            *w += t[k] * over_inertia;
+            *x += *v * dt;
+            counts[k] = 0;
+            far |= have_reference && (*x - reference[k]).norm_squared() > self.limit;
+            if have_bounds {
+                risks[k] = risk_without_walls[k];
+            }
+        }
+        // The facet contacts at the new positions of the few that list
+        // candidates, and the risk of those that touch one.
+        for k in list_chunk(len, |k| listed[k] != 0).iter() {
+            counts[k] = self.facets.contacts(
+                self.mesh,
+                first + k,
+                &self.to_drum,
+                xs[k],
+                r[k],
+                &mut hits[k],
+            );
+            if have_bounds && counts[k] > 0 {
+                let share = self.wall_share[class[k] as usize];
+                risks[k] = at_risk(pair_bound[k], counts[k], share, m[k]);
+            }
+        }
+        if have_bounds {
+            risky = risks.iter().any(|&r| r);
+        }
+        // The largest |v|^2 of the drift (for pass 3's near lists), by its
+        // bits: for numbers >= +0 their order, and any NaN above +inf, so
+        // that a NaN wins. (In its own loop: inside the kick's, it slowed
+        // the pass by a third; here by a twelfth.)
+        let speed2_max = vs
+            .iter()
+            .map(|v| v.norm_squared().to_bits())
+            .fold(0, u64::max);
+        (far, risky, speed2_max)
+    }
+}
+
+/// Pass 6's inputs, shared by its chunks: the pair forces of this step
+/// (pass 3, rescaled in pass 5), its facet contacts (pass 1) in the drum
+/// frame of this step, and the kick.
+struct Gather<'a> {
+    facet_contacts: FacetContacts<'a>,
+    gravity: Vec3,
+    /// Whether to kick (not for `Engine::initial_forces`).
+    kick: bool,
+    index: &'a PairIndex,
+    /// The entries of the pairs that interact (`mark_live_entries`).
+    entry_bits: &'a [u64],
+    /// The forces of the pairs that interact, at their `slots`.
+    buffer: &'a [PairForce],
+    slots: &'a [u32],
+    factors: &'a [GuardScale],
+    /// Per class, the facet lanes' law where it serves (`Engine::prepare_gather`).
+    wall_lane_laws: &'a [Option<DryLinear>],
+    half_kick: &'a [[f64; 2]],
+    mass: &'a [f64],
+    radius: &'a [f64],
+    inertia: &'a [f64],
+    class: &'a [u8],
+}
+
+/// One particle chunk's fields as pass 6 reads and sets them.
+struct GatherChunk<'c> {
+    /// Storage index of the chunk's first particle.
+    first: usize,
+    fs: &'c mut [Vec3],
+    ts: &'c mut [Vec3],
+    vs: &'c mut [Vec3],
+    ws: &'c mut [Vec3],
+    wall_hists: &'c mut [WallContacts],
+    history_counts: &'c mut [u8],
+    /// The sweep's velocities (read and moved by its facet visits; swept only).
+    svs: &'c mut [Vec3],
+    sws: &'c mut [Vec3],
+    hits: &'c [[FacetHit; MAX_WALL_CONTACTS]],
+    hit_counts: &'c [u8],
+}
+
+impl Gather<'_> {
+    /// Pass 6 over one chunk.
+    fn chunk(&self, c: GatherChunk) {
+        let fc = &self.facet_contacts;
+        let (stable, swept) = (
+            fc.treatment != DampingTreatment::Explicit,
+            fc.treatment == DampingTreatment::Swept,
+        );
+        let (index, buffer, slots) = (self.index, self.buffer, self.slots);
+        // This chunk's particles, every slice of the same length, so that
+        // the loop needs no bounds checks.
+        let (first, len) = (c.first, c.fs.len());
+        let range = first..first + len;
+        let (r, m) = (&self.radius[range.clone()], &self.mass[range.clone()]);
+        let inertia = &self.inertia[range.clone()];
+        let (half_kick, class) = (&self.half_kick[range.clone()], &self.class[range.clone()]);
+        let (hits, hit_counts) = (&c.hits[..len], &c.hit_counts[..len]);
+        let factors = &self.factors[range];
+        let fs = c.fs;
+        let (ts, vs, ws) = (&mut c.ts[..len], &mut c.vs[..len], &mut c.ws[..len]);
+        let (wall_hists, history_counts) = (&mut c.wall_hists[..len], &mut c.history_counts[..len]);
+        let (svs, sws) = (c.svs, c.sws);
+        // Per particle: gravity, then its pairs' forces in entry order (the
+        // set bits of the chunk's entry range, in ascending order), so that
+        // each sum is the one a loop over the particle's entries would make.
+        for k in 0..len {
+            fs[k] = self.gravity * m[k];
+            ts[k] = Vec3::zeros();
+        }
+        let (q0, q1) = (
+            index.offsets[first] as usize,
+            index.offsets[first + len] as usize,
+        );
+        for_each_live_entry(self.entry_bits, q0, q1, |q| {
+            let (e, k) = (index.entries[q], index.owner[q] as usize - first);
+            let pf = &buffer[slots[(e & !SECOND) as usize] as usize];
+            // +f on the pair's first particle, -f on its second.
+            fs[k] += negated_if(pf.force, e & SECOND != 0);
+            ts[k] -= pf.n_cross_ft * r[k];
+        });
+        // Then the facets of the few particles that touch one or did last
+        // step.
+        let at_walls = list_chunk(len, |k| hit_counts[k] | history_counts[k] != 0);
+        let mut lanes = FacetLanes::new();
+        let mut sums = FacetSums {
+            force: fs,
+            torque: ts,
+            history: wall_hists,
+            radius: r,
+        };
+        for k in at_walls.iter() {
+            let hit_count = hit_counts[k] as usize;
+            let lane_law = self.wall_lane_laws[class[k] as usize]
+                .filter(|_| factors[k] == GuardScale::UNSCALED);
+            if let Some(law) = lane_law {
+                history_counts[k] =
+                    lanes.queue(fc, law, k, (vs[k], ws[k]), &hits[k][..hit_count], &mut sums);
+                continue;
+            }
+            let scale = if stable {
+                factors[k]
+            } else {
+                GuardScale::UNSCALED
+            };
+            let sweep = if swept {
+                Some((&mut svs[k], &mut sws[k], m[k], inertia[k]))
+            } else {
+                None
+            };
+            history_counts[k] = fc.add(
+                class[k],
+                r[k],
+                (vs[k], ws[k]),
+                scale,
+                &hits[k][..hit_count],
+                &mut sums.history[k],
+                (&mut sums.force[k], &mut sums.torque[k]),
+                sweep,
+            );
+        }
+        lanes.flush(fc.dt, &mut sums);
+        if self.kick {
+            for k in 0..len {
+                let [over_m, over_inertia] = half_kick[k];
+                vs[k] += fs[k] * over_m;
+                ws[k] += ts[k] * over_inertia;
+            }
+        }
+    }
 }
 
 /// What pass 6 needs to turn one particle's facet contacts of this step
@@ -1093,11 +1361,26 @@ impl Engine {
             neighbours,
             guard,
             work,
+            gather_pending: false,
         }
     }
 
     /// Advances the state by one time step (the passes of the module doc).
     pub fn step(&mut self, state: &mut State) -> StepReport {
+        let mut report = self.step_leaving_gather(state);
+        report.times.gather_and_kick = self.finish_step(state);
+        report
+    }
+
+    /// Advances the state by one time step but for its pass 6 (the gather
+    /// and second half kick), which is left pending: the next step's pass 1
+    /// does it, chunk by chunk, with its own kick and drift, so that the
+    /// particles are read once for both (the same bits: see
+    /// `kick_drift_and_find_walls`). Until [`Engine::finish_step`] the
+    /// forces, torques, velocities and facet springs of `state` are those
+    /// before pass 6; its positions, pair history (bridges included) and
+    /// everything else are the step's. `Simulation::run_steps` steps so.
+    pub fn step_leaving_gather(&mut self, state: &mut State) -> StepReport {
         let mut report = StepReport {
             min_scale: 1.0,
             min_spring_scale: 1.0,
@@ -1119,9 +1402,17 @@ impl Engine {
             self.damping_treatment,
             self.guard_mode
         );
+        // (The gather pending from the step before is that step's, in its
+        // drum frame.)
+        let gather_frame = self.gather_pending.then(|| self.wall_frame(state));
         state.step += 1;
-        let moved_far = self.kick_drift_and_find_walls(state);
-        report.times.kick_and_drift = lap(&mut clock);
+        let moved_far = self.kick_drift_and_find_walls(state, gather_frame);
+        self.gather_pending = false;
+        if gather_frame.is_some() {
+            report.times.gather_kick_drift = lap(&mut clock);
+        } else {
+            report.times.kick_and_drift = lap(&mut clock);
+        }
         if moved_far {
             self.rebuild_neighbours(state);
             report.rebuilt = true;
@@ -1140,14 +1431,31 @@ impl Engine {
             self.sweep_dashpots(state);
             report.times.dashpot_sweep = lap(&mut clock);
         }
-        self.gather_walls_and_kick(state, true);
-        report.times.gather_and_kick = lap(&mut clock);
+        self.gather_pending = true;
         report
+    }
+
+    /// Does the pending pass 6 of the last step (`step_leaving_gather`),
+    /// if any, so that `state` is the end of that step; returns its time [s].
+    pub fn finish_step(&mut self, state: &mut State) -> f64 {
+        if !self.gather_pending {
+            return 0.0;
+        }
+        let clock = Instant::now();
+        self.gather_walls_and_kick(state, true);
+        self.gather_pending = false;
+        clock.elapsed().as_secs_f64()
+    }
+
+    /// Whether a step's pass 6 is pending (`step_leaving_gather`).
+    pub fn gather_pending(&self) -> bool {
+        self.gather_pending
     }
 
     /// Forces at the current state without advancing time, so that
     /// velocity-Verlet has f(t) for a freshly built state. History is left as it was.
     pub fn initial_forces(&mut self, state: &mut State) {
+        self.finish_step(state);
         self.rebuild_neighbours(state);
         let history = state.contacts.history.clone();
         let walls = state.walls.clone();
@@ -1245,109 +1553,144 @@ impl Engine {
 
     /// Pass 1: first half kick and drift of every particle, its facet
     /// contacts at the new position, and whether any particle moved more
-    /// than half the skin since the last neighbour build.
-    fn kick_drift_and_find_walls(&mut self, state: &mut State) -> bool {
+    /// than half the skin since the last neighbour build. With
+    /// `gather_frame` (the drum frame of the step before), each chunk first
+    /// does the step before's pass 6 (`Gather`, with its kick), so that the
+    /// particles are read once for both: the same arithmetic per particle,
+    /// in the same order, as the two passes one after the other, since
+    /// neither reads another particle's fields that the other writes.
+    fn kick_drift_and_find_walls(
+        &mut self,
+        state: &mut State,
+        gather_frame: Option<(Rotation3<f64>, f64)>,
+    ) -> bool {
         // (The particles at risk of this step are marked on the way; a
         // rebuild that follows marks them again in the new storage order.)
         if self.facet_candidates_stale(state) {
             self.refresh_facet_candidates(state);
         }
         let dt = self.params.dt;
-        let to_drum = self.wall_frame(state).0.inverse();
-        let mesh = &self.mesh;
-        let reference = &self.neighbours.reference;
-        let have_reference = reference.len() == state.particles.len();
-        let limit = self.neighbours.rebuild_displacement_squared();
         let n = state.particles.len();
-        let work = &mut self.work;
-        if work.kick_factors.len() != n {
-            fill_kick_factors(&mut work.kick_factors, &state.particles, dt);
+        if self.work.kick_factors.len() != n {
+            fill_kick_factors(&mut self.work.kick_factors, &state.particles, dt);
         }
-        work.wall_hits.resize(n, [EMPTY_HIT; MAX_WALL_CONTACTS]);
-        work.wall_hit_count.resize(n, 0);
-        let (facets, half_kick) = (&work.facets, &work.kick_factors[..]);
+        self.work
+            .wall_hits
+            .resize(n, [EMPTY_HIT; MAX_WALL_CONTACTS]);
+        self.work.wall_hit_count.resize(n, 0);
+        self.guard.at_risk.resize(n, false);
+        // (Sized always, so that the chunks zip.)
+        self.prepare_gather(n);
+        let to_drum = self.wall_frame(state).0.inverse();
+        let reference = &self.neighbours.reference;
         let guard = &mut self.guard;
-        guard.at_risk.resize(n, false);
-        let (pair_bound, wall_share) = (&guard.pair_bound, &guard.wall_share);
-        let risk_without_walls = &guard.at_risk_without_walls;
-        let have_bounds = pair_bound.len() == n;
+        let have_bounds = guard.pair_bound.len() == n;
         let p = &mut state.particles;
-        let (force, torque) = (&p.force[..], &p.torque[..]);
-        let (mass, radius, class) = (&p.mass[..], &p.radius[..], &p.class[..]);
+        let work = &mut self.work;
+        let drift = Drift {
+            dt,
+            to_drum,
+            mesh: &self.mesh,
+            facets: &work.facets,
+            half_kick: &work.kick_factors,
+            have_reference: reference.len() == n,
+            reference,
+            limit: self.neighbours.rebuild_displacement_squared(),
+            have_bounds,
+            pair_bound: &guard.pair_bound,
+            wall_share: &guard.wall_share,
+            risk_without_walls: &guard.at_risk_without_walls,
+            mass: &p.mass,
+            radius: &p.radius,
+            class: &p.class,
+        };
+        let gather = gather_frame.map(|(rot, wall_omega)| Gather {
+            facet_contacts: FacetContacts {
+                rot,
+                wall_omega,
+                laws: &self.model.walls,
+                dt,
+                treatment: self.damping_treatment,
+            },
+            gravity: self.gravity,
+            kick: true,
+            index: &self.neighbours.index,
+            entry_bits: &work.live_entry_bits,
+            buffer: &work.pair_force,
+            slots: &work.pair_slot,
+            factors: &work.guard_factor,
+            wall_lane_laws: &work.wall_lane_laws,
+            half_kick: &work.kick_factors,
+            mass: &p.mass,
+            radius: &p.radius,
+            inertia: &p.inertia,
+            class: &p.class,
+        });
         let chunk = chunk_len(n);
         let (far, risky, speed2_max) = p
             .position
             .par_chunks_mut(chunk)
             .zip(p.velocity.par_chunks_mut(chunk))
             .zip(p.angular_velocity.par_chunks_mut(chunk))
+            .zip(p.force.par_chunks_mut(chunk))
+            .zip(p.torque.par_chunks_mut(chunk))
+            .zip(state.walls.par_chunks_mut(chunk))
+            .zip(work.wall_history_count.par_chunks_mut(chunk))
+            .zip(work.sweep_velocity.par_chunks_mut(chunk))
+            .zip(work.sweep_angular_velocity.par_chunks_mut(chunk))
             .zip(work.wall_hits.par_chunks_mut(chunk))
             .zip(work.wall_hit_count.par_chunks_mut(chunk))
             .zip(guard.at_risk.par_chunks_mut(chunk))
             .enumerate()
             .with_min_len(chunks_per_task(n, chunk))
             .map(
-                |(c, (((((xs, vs), ws), hits), counts), risks))| -> (bool, bool, u64) {
-                    let mut far = !have_reference || !have_bounds;
-                    let mut risky = false;
-                    // This chunk's particles, every slice of the same length,
-                    // so that the loop needs no bounds checks.
-                    let (first, len) = (c * chunk, xs.len());
-                    let range = first..first + len;
-                    let (f, t) = (&force[range.clone()], &torque[range.clone()]);
-                    let (m, half_kick) = (&mass[range.clone()], &half_kick[range.clone()]);
-                    let (r, class) = (&radius[range.clone()], &class[range.clone()]);
-                    let listed = &facets.count[range.clone()];
-                    let (vs, ws) = (&mut vs[..len], &mut ws[..len]);
-                    let (hits, counts, risks) =
-                        (&mut hits[..len], &mut counts[..len], &mut risks[..len]);
-                    let reference = if have_reference {
-                        &reference[range.clone()]
-                    } else {
-                        &[]
-                    };
-                    let (pair_bound, risk_without_walls) = if have_bounds {
-                        (&pair_bound[range.clone()], &risk_without_walls[range])
-                    } else {
-                        (&[][..], &[][..])
-                    };
-                    // Every particle: the kick and drift, and its risk as
-                    // if it touched no facet.
-                    for k in 0..len {
-                        let (x, v, w) = (&mut xs[k], &mut vs[k], &mut ws[k]);
-                        let [over_m, over_inertia] = half_kick[k];
-                        *v += f[k] * over_m;
-                        *w += t[k] * over_inertia;
-                        *x += *v * dt;
-                        counts[k] = 0;
-                        far |= have_reference && (*x - reference[k]).norm_squared() > limit;
-                        if have_bounds {
-                            risks[k] = risk_without_walls[k];
-                        }
+                |(
+                    c,
+                    (
+                        (
+                            (
+                                (
+                                    (
+                                        ((((((xs, vs), ws), fs), ts), wall_hists), history_counts),
+                                        svs,
+                                    ),
+                                    sws,
+                                ),
+                                hits,
+                            ),
+                            counts,
+                        ),
+                        risks,
+                    ),
+                )|
+                 -> (bool, bool, u64) {
+                    let first = c * chunk;
+                    if let Some(gather) = &gather {
+                        gather.chunk(GatherChunk {
+                            first,
+                            fs: &mut *fs,
+                            ts: &mut *ts,
+                            vs: &mut *vs,
+                            ws: &mut *ws,
+                            wall_hists,
+                            history_counts,
+                            svs,
+                            sws,
+                            hits: &*hits,
+                            hit_counts: &*counts,
+                        });
                     }
-                    // The facet contacts at the new positions of the few
-                    // that list candidates, and the risk of those that
-                    // touch one.
-                    for k in list_chunk(len, |k| listed[k] != 0).iter() {
-                        counts[k] =
-                            facets.contacts(mesh, first + k, &to_drum, xs[k], r[k], &mut hits[k]);
-                        if have_bounds && counts[k] > 0 {
-                            let share = wall_share[class[k] as usize];
-                            risks[k] = at_risk(pair_bound[k], counts[k], share, m[k]);
-                        }
-                    }
-                    if have_bounds {
-                        risky = risks.iter().any(|&r| r);
-                    }
-                    // The largest |v|^2 of the drift (for pass 3's near
-                    // lists), by its bits: for numbers >= +0 their order,
-                    // and any NaN above +inf, so that a NaN wins. (In its
-                    // own loop: inside the kick's, it slowed the pass by a
-                    // third; here by a twelfth.)
-                    let speed2_max = vs
-                        .iter()
-                        .map(|v| v.norm_squared().to_bits())
-                        .fold(0, u64::max);
-                    (far, risky, speed2_max)
+                    drift.chunk(DriftChunk {
+                        first,
+                        xs,
+                        vs,
+                        ws,
+                        f: &*fs,
+                        t: &*ts,
+                        hits,
+                        counts,
+                        risks,
+                    })
                 },
             )
             .reduce(
@@ -1793,53 +2136,65 @@ impl Engine {
             .reduce(|| GuardActed::NOTHING, GuardActed::merge)
     }
 
+    /// Refills pass 6's per-class facet lane laws and sizes the sweep's
+    /// velocities, before `Gather` runs.
+    fn prepare_gather(&mut self, n: usize) {
+        let work = &mut self.work;
+        // The sweep's velocities, which its facet visits read and move
+        // (sized always, so that the chunks zip; used only when swept).
+        work.sweep_velocity.resize(n, Vec3::zeros());
+        work.sweep_angular_velocity.resize(n, Vec3::zeros());
+        // Per class, the lanes' wall law where it serves (pass 6 is under
+        // the guard's factors: only an unscaled particle takes the lanes).
+        let (dt, treatment) = (self.params.dt, self.damping_treatment);
+        work.wall_lane_laws.clear();
+        work.wall_lane_laws
+            .extend(self.model.walls.iter().map(|law| {
+                (treatment == DampingTreatment::Stable)
+                    .then(|| DryLinear::of(law, dt, treatment))
+                    .flatten()
+            }));
+    }
+
     /// Pass 6: per particle, gravity plus its pairs' forces in pair order,
     /// its facet contacts (history updated), and with `kick` the second half
-    /// kick of velocity-Verlet.
+    /// kick of velocity-Verlet (`Gather`). Within `Simulation::run_steps`
+    /// it is instead done by the next step's pass 1, chunk by chunk.
     fn gather_walls_and_kick(&mut self, state: &mut State, kick: bool) {
-        let dt = self.params.dt;
+        self.prepare_gather(state.particles.len());
         let (rot, wall_omega) = self.wall_frame(state);
-        let stable = self.damping_treatment != DampingTreatment::Explicit;
+        let dt = self.params.dt;
         let State {
             particles: p,
             walls,
             ..
         } = state;
         let n = p.position.len();
-        let index = &self.neighbours.index;
         let work = &mut self.work;
-        let factors = &work.guard_factor[..];
-        let buffer = &work.pair_force[..];
-        let slots = &work.pair_slot[..];
-        let (wall_hits, wall_hit_count) = (&work.wall_hits[..], &work.wall_hit_count[..]);
-        let facet_contacts = FacetContacts {
-            rot,
-            wall_omega,
-            laws: &self.model.walls,
-            dt,
-            treatment: self.damping_treatment,
+        let gather = Gather {
+            facet_contacts: FacetContacts {
+                rot,
+                wall_omega,
+                laws: &self.model.walls,
+                dt,
+                treatment: self.damping_treatment,
+            },
+            gravity: self.gravity,
+            kick,
+            index: &self.neighbours.index,
+            entry_bits: &work.live_entry_bits,
+            buffer: &work.pair_force,
+            slots: &work.pair_slot,
+            factors: &work.guard_factor,
+            wall_lane_laws: &work.wall_lane_laws,
+            half_kick: &work.kick_factors,
+            mass: &p.mass,
+            radius: &p.radius,
+            inertia: &p.inertia,
+            class: &p.class,
         };
-        let gravity = self.gravity;
-        let half_kick = &work.kick_factors[..];
-        let (radius, class, mass) = (&p.radius[..], &p.class[..], &p.mass[..]);
-        let inertia = &p.inertia[..];
-        // The sweep's velocities, which its facet visits read and move
-        // (sized always, so that the chunks zip; used only when swept).
-        let swept = self.damping_treatment == DampingTreatment::Swept;
-        work.sweep_velocity.resize(n, Vec3::zeros());
-        work.sweep_angular_velocity.resize(n, Vec3::zeros());
-        // Per class, the lanes' wall law where it serves (pass 6 is under
-        // the guard's factors: only an unscaled particle takes the lanes).
-        work.wall_lane_laws.clear();
-        work.wall_lane_laws
-            .extend(self.model.walls.iter().map(|law| {
-                (self.damping_treatment == DampingTreatment::Stable)
-                    .then(|| DryLinear::of(law, dt, self.damping_treatment))
-                    .flatten()
-            }));
-        let wall_lane_laws = &work.wall_lane_laws[..];
+        let (hits, hit_counts) = (&work.wall_hits[..], &work.wall_hit_count[..]);
         let chunk = chunk_len(n);
-        let entry_bits = &work.live_entry_bits[..];
         p.force
             .par_chunks_mut(chunk)
             .zip(p.torque.par_chunks_mut(chunk))
@@ -1853,92 +2208,20 @@ impl Engine {
             .with_min_len(chunks_per_task(n, chunk))
             .for_each(
                 |(c, (((((((fs, ts), vs), ws), wall_hists), history_counts), svs), sws))| {
-                    // This chunk's particles, every slice of the same length,
-                    // so that the loop needs no bounds checks.
                     let (first, len) = (c * chunk, fs.len());
-                    let range = first..first + len;
-                    let (r, m) = (&radius[range.clone()], &mass[range.clone()]);
-                    let inertia = &inertia[range.clone()];
-                    let (half_kick, class) = (&half_kick[range.clone()], &class[range.clone()]);
-                    let (hits, hit_counts) =
-                        (&wall_hits[range.clone()], &wall_hit_count[range.clone()]);
-                    let factors = &factors[range];
-                    let (ts, vs, ws) = (&mut ts[..len], &mut vs[..len], &mut ws[..len]);
-                    let (wall_hists, history_counts) =
-                        (&mut wall_hists[..len], &mut history_counts[..len]);
-                    // Per particle: gravity, then its pairs' forces in entry
-                    // order (the set bits of the chunk's entry range, in
-                    // ascending order), so that each sum is the one a loop
-                    // over the particle's entries would make.
-                    for k in 0..len {
-                        fs[k] = gravity * m[k];
-                        ts[k] = Vec3::zeros();
-                    }
-                    let (q0, q1) = (
-                        index.offsets[first] as usize,
-                        index.offsets[first + len] as usize,
-                    );
-                    for_each_live_entry(entry_bits, q0, q1, |q| {
-                        let (e, k) = (index.entries[q], index.owner[q] as usize - first);
-                        let pf = &buffer[slots[(e & !SECOND) as usize] as usize];
-                        // +f on the pair's first particle, -f on its second.
-                        fs[k] += negated_if(pf.force, e & SECOND != 0);
-                        ts[k] -= pf.n_cross_ft * r[k];
+                    gather.chunk(GatherChunk {
+                        first,
+                        fs,
+                        ts,
+                        vs,
+                        ws,
+                        wall_hists,
+                        history_counts,
+                        svs,
+                        sws,
+                        hits: &hits[first..first + len],
+                        hit_counts: &hit_counts[first..first + len],
                     });
-                    // Then the facets of the few particles that touch one
-                    // or did last step.
-                    let at_walls = list_chunk(len, |k| hit_counts[k] | history_counts[k] != 0);
-                    let mut lanes = FacetLanes::new();
-                    let mut sums = FacetSums {
-                        force: fs,
-                        torque: ts,
-                        history: wall_hists,
-                        radius: r,
-                    };
-                    for k in at_walls.iter() {
-                        let hit_count = hit_counts[k] as usize;
-                        let lane_law = wall_lane_laws[class[k] as usize]
-                            .filter(|_| factors[k] == GuardScale::UNSCALED);
-                        if let Some(law) = lane_law {
-                            history_counts[k] = lanes.queue(
-                                &facet_contacts,
-                                law,
-                                k,
-                                (vs[k], ws[k]),
-                                &hits[k][..hit_count],
-                                &mut sums,
-                            );
-                            continue;
-                        }
-                        let scale = if stable {
-                            factors[k]
-                        } else {
-                            GuardScale::UNSCALED
-                        };
-                        let sweep = if swept {
-                            Some((&mut svs[k], &mut sws[k], m[k], inertia[k]))
-                        } else {
-                            None
-                        };
-                        history_counts[k] = facet_contacts.add(
-                            class[k],
-                            r[k],
-                            (vs[k], ws[k]),
-                            scale,
-                            &hits[k][..hit_count],
-                            &mut sums.history[k],
-                            (&mut sums.force[k], &mut sums.torque[k]),
-                            sweep,
-                        );
-                    }
-                    lanes.flush(dt, &mut sums);
-                    if kick {
-                        for k in 0..len {
-                            let [over_m, over_inertia] = half_kick[k];
-                            vs[k] += fs[k] * over_m;
-                            ws[k] += ts[k] * over_inertia;
-                        }
-                    }
                 },
             );
     }

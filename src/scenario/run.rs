@@ -151,9 +151,14 @@ impl Simulation {
         let mut done = 0;
         while done < n {
             let chunk = (n - done).min(HEALTH_CHECK_EVERY);
+            // Each step's pass 6 is done by the next step's pass 1 (the
+            // same bits, one read of the particles for both), the last one's
+            // before the health check. In between, only the granule's
+            // membership is tracked, from the committed bridges and the ids,
+            // which the pending pass does not change.
             for _ in 0..chunk {
                 keep_awake();
-                let report = self.engine.step(&mut self.state);
+                let report = self.engine.step_leaving_gather(&mut self.state);
                 self.totals.add(&report);
                 self.guard.add(&report);
                 if let Some(w) = self.state.wetting {
@@ -172,6 +177,8 @@ impl Simulation {
                     }
                 }
             }
+            let finish = self.engine.finish_step(&mut self.state);
+            self.totals.times.gather_and_kick += finish;
             done += chunk;
             self.check_health()?;
         }
