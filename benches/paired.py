@@ -77,8 +77,10 @@ def main():
             a, b = got[o.a], got[o.b]
             print(f"round {r + 1}: A {a['whole run']:.3f} s, B {b['whole run']:.3f} s", flush=True)
             for name, t in a.items():
-                # (A pass that takes no time, e.g. the sweep when dry, has no ratio.)
-                if t > 0.002:
+                # (A pass that takes no time, e.g. the sweep when dry, has no
+                # ratio; nor has one that only one of the builds reports, e.g.
+                # the fused gather+kick+drift of builds since 7dfb321.)
+                if t > 0.002 and name in b:
                     ratios.setdefault(name, []).append(b[name] / t)
     finally:
         for pid in paused:

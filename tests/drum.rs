@@ -98,34 +98,22 @@ fn neighbour_rebuilds_at_arbitrary_steps_do_not_change_the_state() {
 fn fused_passes_give_the_bits_of_single_steps() {
     let (_, sim) = flowing_quick_drum();
     for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let mut fused =
-                Simulation::from_state(sim.params().clone(), sim.state.clone(), sim.seed);
-            let mut single =
-                Simulation::from_state(sim.params().clone(), sim.state.clone(), sim.seed);
-            fused.run_steps(1700).unwrap();
-            for _ in 0..1700 {
-                single.run_steps(1).unwrap();
-            }
-            assert!(
-                fused.engine.neighbours.builds > 2,
-                "the steps cross rebuilds"
-            );
-            assert!(
-                fused.totals.times.gather_kick_drift > 0.0,
-                "the passes were fused"
-            );
-            assert_eq!(single.totals.times.gather_kick_drift, 0.0);
-            assert!(
-                !fused.engine.gather_pending(),
-                "run_steps ends with the step done"
-            );
-            assert_eq!(state_blake3(&fused.state), state_blake3(&single.state));
-        });
+        let (fused, single) =
+            common::fused_and_single_steps(sim.params(), &sim.state, sim.seed, 1700, threads);
+        assert!(
+            fused.engine.neighbours.builds > 2,
+            "the steps cross rebuilds"
+        );
+        assert!(
+            fused.totals.times.gather_kick_drift > 0.0,
+            "the passes were fused"
+        );
+        assert_eq!(single.totals.times.gather_kick_drift, 0.0);
+        assert!(
+            !fused.engine.gather_pending(),
+            "run_steps ends with the step done"
+        );
+        assert_eq!(state_blake3(&fused.state), state_blake3(&single.state));
     }
 }
 

@@ -245,8 +245,8 @@ fn small_wet_quick() -> config::Config {
 
 /// The fused passes of `Simulation::run_steps` (each step's pass 6 done by
 /// the next step's pass 1) in the wet flow, under the `uniform` guard and
-/// under the dashpot sweep, whose facet visits pass 6 makes: the bits of
-/// steps done one at a time, granule tracking included.
+/// under the dashpot sweep, whose facet visits pass 6 makes: the bits and
+/// the granule events of steps done one at a time, on 1 and 2 threads.
 #[test]
 fn fused_passes_give_the_bits_of_single_steps_in_the_wet_flow() {
     let c = small_wet_quick();
@@ -257,19 +257,17 @@ fn fused_passes_give_the_bits_of_single_steps_in_the_wet_flow() {
         c.time.guard = guard;
         c.time.wet_guard = None;
         let params = resolve(&c).unwrap();
-        let mut fused = Simulation::from_state(params.clone(), sim.state.clone(), sim.seed);
-        let mut single = Simulation::from_state(params, sim.state.clone(), sim.seed);
-        fused.run_steps(1200).unwrap();
-        for _ in 0..1200 {
-            single.run_steps(1).unwrap();
+        for threads in [1, 2] {
+            let (fused, single) =
+                common::fused_and_single_steps(&params, &sim.state, sim.seed, 1200, threads);
+            assert!(fused.totals.times.gather_kick_drift > 0.0);
+            assert_eq!(
+                state_blake3(&fused.state),
+                state_blake3(&single.state),
+                "{guard:?}, {threads} threads"
+            );
+            assert_eq!(fused.events, single.events, "{guard:?}, {threads} threads");
         }
-        assert!(fused.totals.times.gather_kick_drift > 0.0);
-        assert_eq!(
-            state_blake3(&fused.state),
-            state_blake3(&single.state),
-            "{guard:?}"
-        );
-        assert_eq!(fused.events.len(), single.events.len(), "{guard:?}");
     }
 }
 

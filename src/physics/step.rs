@@ -88,10 +88,14 @@ pub struct PhaseTimes {
     pub rescale_and_commit: f64,
     pub gather_and_kick: f64,
     /// Pass 6 of the step before and pass 1 of this one, fused
-    /// (`Engine::step_leaving_gather`); those two are then zero.
+    /// (`Engine::step_leaving_gather`, i.e. inside `Simulation::run_steps`):
+    /// a step's report then holds it instead of `kick_and_drift`, and holds
+    /// no `gather_and_kick` (the pass 6 done alone by `finish_step` at the
+    /// end of a stretch of steps is added to the totals there).
     pub gather_kick_drift: f64,
     /// The dashpot sweep's pair visits (`dashpot_sweep` guard only; its
-    /// facet visits are timed in `gather_and_kick`, where they happen).
+    /// facet visits are timed with pass 6, where they happen:
+    /// `gather_and_kick` or `gather_kick_drift`).
     pub dashpot_sweep: f64,
 }
 
@@ -463,8 +467,8 @@ pub struct Workspace {
     /// treatment where the kernel serves (refilled by pass 3 in place).
     lane_laws: Vec<Option<DryLinear>>,
     /// Per class, `pair_lanes`' coefficients of its facet contacts where
-    /// the kernel serves them (refilled by pass 6 in place; stable
-    /// treatment only).
+    /// the kernel serves them (stable treatment only; refilled in place by
+    /// `Engine::prepare_gather` before every pass 6).
     wall_lane_laws: Vec<Option<DryLinear>>,
     /// Pair history after this step (committed in pass 5).
     pair_next: Vec<PairHistory>,
@@ -753,21 +757,30 @@ struct Drift<'a> {
     to_drum: Rotation3<f64>,
     mesh: &'a DrumMesh,
     facets: &'a FacetCandidates,
-    /// dt/(2 m) and dt/(2 I) per particle (`Workspace::kick_factors`).
-    half_kick: &'a [[f64; 2]],
-    /// The positions at the last neighbour build (valid with `have_reference`).
+    fixed: FixedFields<'a>,
+    /// Whether `reference` holds the positions at the last neighbour build.
     have_reference: bool,
     reference: &'a [Vec3],
     /// The squared displacement since the build that makes a rebuild [m^2].
     limit: f64,
-    /// Each particle's pair bound and risk without facets (valid with
-    /// `have_bounds`, i.e. after a build), and per class a facet contact's share.
+    /// Whether `pair_bound` and `risk_without_walls` hold each particle's
+    /// pair bound and risk without facets (after a build); `wall_share` is
+    /// per class a facet contact's share.
     have_bounds: bool,
     pair_bound: &'a [f64],
     risk_without_walls: &'a [bool],
     wall_share: &'a [f64],
+}
+
+/// The per-particle fields that passes 1 and 6 read and no pass of a step
+/// changes (storage order; made again at each neighbour build).
+#[derive(Clone, Copy)]
+struct FixedFields<'a> {
+    /// dt/(2 m) and dt/(2 I) per particle (`Workspace::kick_factors`).
+    half_kick: &'a [[f64; 2]],
     mass: &'a [f64],
     radius: &'a [f64],
+    inertia: &'a [f64],
     class: &'a [u8],
 }
 
@@ -797,8 +810,9 @@ impl Drift<'_> {
         let (first, len) = (c.first, c.xs.len());
         let range = first..first + len;
         let (f, t) = (&c.f[..len], &c.t[..len]);
-        let (m, half_kick) = (&self.mass[range.clone()], &self.half_kick[range.clone()]);
-        let (r, class) = (&self.radius[range.clone()], &self.class[range.clone()]);
+        let fixed = &self.fixed;
+        let (m, half_kick) = (&fixed.mass[range.clone()], &fixed.half_kick[range.clone()]);
+        let (r, class) = (&fixed.radius[range.clone()], &fixed.class[range.clone()]);
         let listed = &self.facets.count[range.clone()];
         let (xs, vs, ws) = (c.xs, &mut c.vs[..len], &mut c.ws[..len]);
         let (hits, counts, risks) = (
@@ -881,11 +895,7 @@ struct Gather<'a> {
     factors: &'a [GuardScale],
     /// Per class, the facet lanes' law where it serves (`Engine::prepare_gather`).
     wall_lane_laws: &'a [Option<DryLinear>],
-    half_kick: &'a [[f64; 2]],
-    mass: &'a [f64],
-    radius: &'a [f64],
-    inertia: &'a [f64],
-    class: &'a [u8],
+    fixed: FixedFields<'a>,
 }
 
 /// One particle chunk's fields as pass 6 reads and sets them.
@@ -918,9 +928,10 @@ impl Gather<'_> {
         // the loop needs no bounds checks.
         let (first, len) = (c.first, c.fs.len());
         let range = first..first + len;
-        let (r, m) = (&self.radius[range.clone()], &self.mass[range.clone()]);
-        let inertia = &self.inertia[range.clone()];
-        let (half_kick, class) = (&self.half_kick[range.clone()], &self.class[range.clone()]);
+        let fixed = &self.fixed;
+        let (r, m) = (&fixed.radius[range.clone()], &fixed.mass[range.clone()]);
+        let inertia = &fixed.inertia[range.clone()];
+        let (half_kick, class) = (&fixed.half_kick[range.clone()], &fixed.class[range.clone()]);
         let (hits, hit_counts) = (&c.hits[..len], &c.hit_counts[..len]);
         let factors = &self.factors[range];
         let fs = c.fs;
@@ -1379,8 +1390,11 @@ impl Engine {
     /// `kick_drift_and_find_walls`). Until [`Engine::finish_step`] the
     /// forces, torques, velocities and facet springs of `state` are those
     /// before pass 6; its positions, pair history (bridges included) and
-    /// everything else are the step's. `Simulation::run_steps` steps so.
-    pub fn step_leaving_gather(&mut self, state: &mut State) -> StepReport {
+    /// everything else are the step's. Nothing may change the state or the
+    /// engine before the next step or `finish_step`: `Simulation::run_steps`
+    /// steps so, and only tracks the granule in between (from the bridges
+    /// and ids, which the pending pass does not touch).
+    pub(crate) fn step_leaving_gather(&mut self, state: &mut State) -> StepReport {
         let mut report = StepReport {
             min_scale: 1.0,
             min_spring_scale: 1.0,
@@ -1437,7 +1451,7 @@ impl Engine {
 
     /// Does the pending pass 6 of the last step (`step_leaving_gather`),
     /// if any, so that `state` is the end of that step; returns its time [s].
-    pub fn finish_step(&mut self, state: &mut State) -> f64 {
+    pub(crate) fn finish_step(&mut self, state: &mut State) -> f64 {
         if !self.gather_pending {
             return 0.0;
         }
@@ -1447,7 +1461,8 @@ impl Engine {
         clock.elapsed().as_secs_f64()
     }
 
-    /// Whether a step's pass 6 is pending (`step_leaving_gather`).
+    /// Whether a step's pass 6 is pending (`step_leaving_gather`; for tests:
+    /// `Simulation::run_steps` never returns with one).
     pub fn gather_pending(&self) -> bool {
         self.gather_pending
     }
@@ -1479,6 +1494,10 @@ impl Engine {
     /// Forgets the neighbour list, so that the next step rebuilds it (and
     /// re-sorts the storage) as a freshly resumed run would.
     pub fn invalidate_neighbours(&mut self) {
+        debug_assert!(
+            !self.gather_pending,
+            "neighbours invalidated under a pending pass 6"
+        );
         self.neighbours.reference.clear();
         self.work.facets.angle = None;
         self.work.kick_factors.clear();
@@ -1569,6 +1588,19 @@ impl Engine {
         if self.facet_candidates_stale(state) {
             self.refresh_facet_candidates(state);
         }
+        self.particle_passes(state, gather_frame.map(|frame| (frame, true)), true)
+    }
+
+    /// Passes 1 and 6 over the particle chunks: with `gather` (the drum frame
+    /// of its step, and whether to kick) each chunk first does pass 6
+    /// (`Gather`), then with `drift` pass 1 (`Drift`); returns pass 1's
+    /// `far` (false without it).
+    fn particle_passes(
+        &mut self,
+        state: &mut State,
+        gather: Option<((Rotation3<f64>, f64), bool)>,
+        drift: bool,
+    ) -> bool {
         let dt = self.params.dt;
         let n = state.particles.len();
         if self.work.kick_factors.len() != n {
@@ -1579,7 +1611,6 @@ impl Engine {
             .resize(n, [EMPTY_HIT; MAX_WALL_CONTACTS]);
         self.work.wall_hit_count.resize(n, 0);
         self.guard.at_risk.resize(n, false);
-        // (Sized always, so that the chunks zip.)
         self.prepare_gather(n);
         let to_drum = self.wall_frame(state).0.inverse();
         let reference = &self.neighbours.reference;
@@ -1587,12 +1618,19 @@ impl Engine {
         let have_bounds = guard.pair_bound.len() == n;
         let p = &mut state.particles;
         let work = &mut self.work;
-        let drift = Drift {
+        let fixed = FixedFields {
+            half_kick: &work.kick_factors,
+            mass: &p.mass,
+            radius: &p.radius,
+            inertia: &p.inertia,
+            class: &p.class,
+        };
+        let drift = drift.then(|| Drift {
             dt,
             to_drum,
             mesh: &self.mesh,
             facets: &work.facets,
-            half_kick: &work.kick_factors,
+            fixed,
             have_reference: reference.len() == n,
             reference,
             limit: self.neighbours.rebuild_displacement_squared(),
@@ -1600,11 +1638,8 @@ impl Engine {
             pair_bound: &guard.pair_bound,
             wall_share: &guard.wall_share,
             risk_without_walls: &guard.at_risk_without_walls,
-            mass: &p.mass,
-            radius: &p.radius,
-            class: &p.class,
-        };
-        let gather = gather_frame.map(|(rot, wall_omega)| Gather {
+        });
+        let gather = gather.map(|((rot, wall_omega), kick)| Gather {
             facet_contacts: FacetContacts {
                 rot,
                 wall_omega,
@@ -1613,20 +1648,18 @@ impl Engine {
                 treatment: self.damping_treatment,
             },
             gravity: self.gravity,
-            kick: true,
+            kick,
             index: &self.neighbours.index,
             entry_bits: &work.live_entry_bits,
             buffer: &work.pair_force,
             slots: &work.pair_slot,
             factors: &work.guard_factor,
             wall_lane_laws: &work.wall_lane_laws,
-            half_kick: &work.kick_factors,
-            mass: &p.mass,
-            radius: &p.radius,
-            inertia: &p.inertia,
-            class: &p.class,
+            fixed,
         });
         let chunk = chunk_len(n);
+        // (Nested zips: a tuple of the twelve, rayon's `MultiZip`, reads
+        // flatter but made this pass 3-4 % slower, paired on 2026-12-24.)
         let (far, risky, speed2_max) = p
             .position
             .par_chunks_mut(chunk)
@@ -1680,6 +1713,9 @@ impl Engine {
                             hit_counts: &*counts,
                         });
                     }
+                    let Some(drift) = &drift else {
+                        return (false, false, 0);
+                    };
                     drift.chunk(DriftChunk {
                         first,
                         xs,
@@ -1697,9 +1733,11 @@ impl Engine {
                 || (false, false, 0),
                 |a, b| (a.0 || b.0, a.1 || b.1, a.2.max(b.2)),
             );
-        guard.any_at_risk = risky;
-        // (A NaN makes the travel NaN, and the lists stale.)
-        work.near.travel += f64::from_bits(speed2_max).sqrt() * dt;
+        if drift.is_some() {
+            guard.any_at_risk = risky;
+            // (A NaN makes the travel NaN, and the lists stale.)
+            work.near.travel += f64::from_bits(speed2_max).sqrt() * dt;
+        }
         far
     }
 
@@ -1728,6 +1766,10 @@ impl Engine {
     /// candidate pairs and carries the active pair history over by particle
     /// ids; marks the particles whose stability sum could exceed the limit.
     pub fn rebuild_neighbours(&mut self, state: &mut State) {
+        debug_assert!(
+            !self.gather_pending,
+            "storage re-sorted under a pending pass 6"
+        );
         let active = state.active_contacts_by_id();
         let perm = self
             .neighbours
@@ -2159,71 +2201,11 @@ impl Engine {
     /// Pass 6: per particle, gravity plus its pairs' forces in pair order,
     /// its facet contacts (history updated), and with `kick` the second half
     /// kick of velocity-Verlet (`Gather`). Within `Simulation::run_steps`
-    /// it is instead done by the next step's pass 1, chunk by chunk.
+    /// it is done by the next step's pass 1, chunk by chunk, but for the
+    /// last step of each stretch (`finish_step` calls this).
     fn gather_walls_and_kick(&mut self, state: &mut State, kick: bool) {
-        self.prepare_gather(state.particles.len());
-        let (rot, wall_omega) = self.wall_frame(state);
-        let dt = self.params.dt;
-        let State {
-            particles: p,
-            walls,
-            ..
-        } = state;
-        let n = p.position.len();
-        let work = &mut self.work;
-        let gather = Gather {
-            facet_contacts: FacetContacts {
-                rot,
-                wall_omega,
-                laws: &self.model.walls,
-                dt,
-                treatment: self.damping_treatment,
-            },
-            gravity: self.gravity,
-            kick,
-            index: &self.neighbours.index,
-            entry_bits: &work.live_entry_bits,
-            buffer: &work.pair_force,
-            slots: &work.pair_slot,
-            factors: &work.guard_factor,
-            wall_lane_laws: &work.wall_lane_laws,
-            half_kick: &work.kick_factors,
-            mass: &p.mass,
-            radius: &p.radius,
-            inertia: &p.inertia,
-            class: &p.class,
-        };
-        let (hits, hit_counts) = (&work.wall_hits[..], &work.wall_hit_count[..]);
-        let chunk = chunk_len(n);
-        p.force
-            .par_chunks_mut(chunk)
-            .zip(p.torque.par_chunks_mut(chunk))
-            .zip(p.velocity.par_chunks_mut(chunk))
-            .zip(p.angular_velocity.par_chunks_mut(chunk))
-            .zip(walls.par_chunks_mut(chunk))
-            .zip(work.wall_history_count.par_chunks_mut(chunk))
-            .zip(work.sweep_velocity.par_chunks_mut(chunk))
-            .zip(work.sweep_angular_velocity.par_chunks_mut(chunk))
-            .enumerate()
-            .with_min_len(chunks_per_task(n, chunk))
-            .for_each(
-                |(c, (((((((fs, ts), vs), ws), wall_hists), history_counts), svs), sws))| {
-                    let (first, len) = (c * chunk, fs.len());
-                    gather.chunk(GatherChunk {
-                        first,
-                        fs,
-                        ts,
-                        vs,
-                        ws,
-                        wall_hists,
-                        history_counts,
-                        svs,
-                        sws,
-                        hits: &hits[first..first + len],
-                        hit_counts: &hit_counts[first..first + len],
-                    });
-                },
-            );
+        let frame = self.wall_frame(state);
+        self.particle_passes(state, Some((frame, kick)), false);
     }
 
     /// The dashpot sweep (`physics::sweep`) over the interacting contacts in

@@ -156,3 +156,34 @@ pub fn continued_at_three_near_skins(
         })
         .collect()
 }
+
+/// `state` continued `steps` steps on a pool of `threads` twice: by one
+/// `Simulation::run_steps` (each step's pass 6 fused into the next step's
+/// pass 1) and by one `run_steps(1)` per step (every step done alone):
+/// (fused, single).
+#[allow(dead_code)]
+pub fn fused_and_single_steps(
+    params: &drum::config::Params,
+    state: &drum::model::State,
+    seed: u64,
+    steps: u64,
+    threads: usize,
+) -> (
+    drum::scenario::run::Simulation,
+    drum::scenario::run::Simulation,
+) {
+    use drum::scenario::run::Simulation;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut fused = Simulation::from_state(params.clone(), state.clone(), seed);
+        let mut single = Simulation::from_state(params.clone(), state.clone(), seed);
+        fused.run_steps(steps).unwrap();
+        for _ in 0..steps {
+            single.run_steps(1).unwrap();
+        }
+        (fused, single)
+    })
+}
