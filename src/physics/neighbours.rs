@@ -76,34 +76,66 @@ impl NeighbourList {
         })
     }
 
-    /// Storage order for a build: particles sorted by the Morton (Z-order)
-    /// index of their cell, by id inside a cell. Cells close in space are
-    /// then close in storage in all three directions, where a row-major
-    /// order (z, y, x) puts a particle's neighbours in the next z-plane a
-    /// whole plane of particles away (about 30,000 in the 100,000-particle
-    /// drum, out of the core's cache). Depends only on positions and ids,
-    /// never on the current storage order, and changes no bit of the state:
-    /// forces are summed by partner id, observables in id order, and a pair's
-    /// law is the same bits whichever of its particles comes first
-    /// (`ContactModel::new` mirrors the class-pair tables). Returns
-    /// `perm`, new index k holding old index `perm[k]`.
-    pub fn spatial_order(&self, positions: &[Vec3], id: &[u32]) -> Vec<u32> {
+    /// Storage order for a build: the particles cut into the blocks of
+    /// `block_starts` (the storage index at which each thread's block of
+    /// particle chunks starts, and the particle count at the end:
+    /// `schedule::block_bounds`) by recursive bisection in space, then in
+    /// each block sorted by the Morton (Z-order) index of their cell, by id
+    /// inside a cell. Cells close in space are then close in storage in all
+    /// three directions, where a row-major order (z, y, x) puts a particle's
+    /// neighbours in the next z-plane a whole plane of particles away (about
+    /// 30,000 in the 100,000-particle drum, out of the core's cache). The
+    /// bisection (each cut across the longest extent of its particles, at
+    /// the count its blocks hold) makes the boundary between two threads'
+    /// particles a plane: where the Morton order alone was cut at a block's
+    /// count, its boundary was a staircase of cells. On the bench drum on 2
+    /// threads this leaves 610 candidate pairs across the boundary at a build
+    /// instead of 830, and 250 pairs evaluated by the thread that does not
+    /// own their first particle instead of 580 (means over 23 builds), each
+    /// read by one thread after the other wrote it; the 2-thread step took
+    /// 0.966 of its time (`benches/paired.py`, 10 rounds, 2026-12-24). Depends only on positions, ids and the
+    /// block counts, never on the current storage order, and changes no bit
+    /// of the state: forces are summed by partner id, observables in id
+    /// order, and a pair's law is the same bits whichever of its particles
+    /// comes first (`ContactModel::new` mirrors the class-pair tables).
+    /// Returns `perm`, new index k holding old index `perm[k]`.
+    pub fn spatial_order(
+        &self,
+        positions: &[Vec3],
+        id: &[u32],
+        block_starts: &[usize],
+    ) -> Vec<u32> {
         let mut by_id = vec![0u32; id.len()];
         for (k, &i) in id.iter().enumerate() {
             by_id[i as usize] = k as u32;
         }
-        let mut keyed: Vec<(u64, u32, u32)> = by_id
+        // Each particle's block, by id.
+        let mut block = vec![0u32; id.len()];
+        if block_starts.len() > 2 && block_starts.last() == Some(&id.len()) {
+            let mut items: Vec<(Vec3, u32)> = by_id
+                .iter()
+                .enumerate()
+                .map(|(particle_id, &k)| (positions[k as usize], particle_id as u32))
+                .collect();
+            bisect(&mut items, block_starts, 0, &mut block);
+        }
+        let mut keyed: Vec<(u32, u64, u32, u32)> = by_id
             .par_iter()
             .with_min_len(1024)
             .enumerate()
             .map(|(particle_id, &k)| {
                 let [cx, cy, cz] = self.cell_of(&positions[k as usize]);
-                (morton(cx, cy, cz), particle_id as u32, k)
+                (
+                    block[particle_id],
+                    morton(cx, cy, cz),
+                    particle_id as u32,
+                    k,
+                )
             })
             .collect();
-        // By cell, then id: the keys are unique, so the order is too.
-        keyed.par_sort_unstable_by_key(|&(cell, particle_id, _)| (cell, particle_id));
-        keyed.into_par_iter().map(|(_, _, k)| k).collect()
+        // By block, cell, then id: the keys are unique, so the order is too.
+        keyed.par_sort_unstable_by_key(|&(block, cell, particle_id, _)| (block, cell, particle_id));
+        keyed.into_par_iter().map(|(_, _, _, k)| k).collect()
     }
 
     /// Rebuilds the candidate pairs (i < j, sorted) from `positions` and the
@@ -211,6 +243,41 @@ impl NeighbourList {
         self.builds += 1;
         pairs
     }
+}
+
+/// Gives each of `items` (a position and a particle id) its block: the
+/// blocks `first..` of `starts` (cumulative counts, relative to
+/// `starts[0]`), cut in halves of blocks across the longest extent of the
+/// items, at the count the first half holds (ties by id, NaN last:
+/// `f64::total_cmp`), recursively.
+fn bisect(items: &mut [(Vec3, u32)], starts: &[usize], first: u32, block: &mut [u32]) {
+    if starts.len() <= 2 {
+        for &(_, particle_id) in items.iter() {
+            block[particle_id as usize] = first;
+        }
+        return;
+    }
+    let m = starts.len() / 2;
+    let cut = (starts[m] - starts[0]).min(items.len());
+    let extent = |axis: usize| {
+        let (lo, hi) = items
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (x, _)| {
+                (lo.min(x[axis]), hi.max(x[axis]))
+            });
+        hi - lo
+    };
+    let axis = (0..3)
+        .max_by(|&a, &b| extent(a).total_cmp(&extent(b)).then(b.cmp(&a)))
+        .unwrap_or(0);
+    if cut > 0 && cut < items.len() {
+        items.select_nth_unstable_by(cut, |a, b| {
+            a.0[axis].total_cmp(&b.0[axis]).then(a.1.cmp(&b.1))
+        });
+    }
+    let (left, right) = items.split_at_mut(cut);
+    bisect(left, &starts[..=m], first, block);
+    bisect(right, &starts[m..], first + m as u32, block);
 }
 
 /// The Morton index of cell (x, y, z): the bits of the three interleaved
@@ -443,6 +510,45 @@ mod tests {
         for (k, &[q_i, q_j]) in index.pair_entries.iter().enumerate() {
             assert_eq!(index.entries[q_i as usize], k as u32);
             assert_eq!(index.entries[q_j as usize], k as u32 | SECOND);
+        }
+    }
+
+    /// The blocks of `spatial_order` hold the counts they are given and are
+    /// cut by planes: every particle of a first half lies at or below every
+    /// particle of its second half along the cut's axis (the longest
+    /// extent: x here), for two and four blocks.
+    #[test]
+    fn bisection_gives_each_block_its_count_and_cuts_by_planes() {
+        let n = 1000usize;
+        // A box 4 x 2 x 1 of pseudo-random points (a fixed LCG).
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let items: Vec<(Vec3, u32)> = (0..n as u32)
+            .map(|id| (Vec3::new(4.0 * next(), 2.0 * next(), next()), id))
+            .collect();
+        for starts in [vec![0, 384, n], vec![0, 192, 384, 768, n]] {
+            let mut block = vec![u32::MAX; n];
+            bisect(&mut items.clone(), &starts, 0, &mut block);
+            for b in 0..starts.len() - 1 {
+                let count = block.iter().filter(|&&x| x == b as u32).count();
+                assert_eq!(count, starts[b + 1] - starts[b], "block {b} of {starts:?}");
+            }
+            // The first cut: blocks below starts.len()/2 against the rest, along x.
+            let m = (starts.len() / 2) as u32;
+            let max_low = (0..n)
+                .filter(|&i| block[i] < m)
+                .map(|i| items[i].0.x)
+                .fold(f64::MIN, f64::max);
+            let min_high = (0..n)
+                .filter(|&i| block[i] >= m)
+                .map(|i| items[i].0.x)
+                .fold(f64::MAX, f64::min);
+            assert!(max_low <= min_high, "{starts:?}: {max_low} > {min_high}");
         }
     }
 

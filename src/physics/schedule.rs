@@ -48,6 +48,27 @@ pub fn chunks_per_task(len: usize, chunk: usize) -> usize {
     }
 }
 
+/// The chunks at which rayon's halving (`with_min_len(min)`, as
+/// [`chunks_per_task`] gives) starts each block of a pass over `n_chunks`
+/// chunks, and `n_chunks` at the end: a range is cut at its middle while
+/// each half keeps at least `min` chunks (rayon's `LengthSplitter`).
+pub fn block_bounds(n_chunks: usize, min: usize) -> Vec<usize> {
+    fn cut(start: usize, len: usize, min: usize, out: &mut Vec<usize>) {
+        if len / 2 >= min.max(1) {
+            cut(start, len / 2, min, out);
+            cut(start + len / 2, len - len / 2, min, out);
+        } else {
+            out.push(start);
+        }
+    }
+    let mut out = Vec::new();
+    if n_chunks > 0 {
+        cut(0, n_chunks, min, &mut out);
+    }
+    out.push(n_chunks);
+    out
+}
+
 thread_local! {
     /// Step loops ([`with_workers_awake`]) under way on this thread, nested
     /// in its stack (a thread that waits for work may take up another

@@ -68,7 +68,7 @@ use super::contact::{
 use super::damping::{self, DampingTreatment, GuardMode, GuardScale};
 use super::neighbours::{NeighbourList, PairIndex, SECOND};
 use super::pair_lanes::{self, DryLinear, LANES};
-use super::schedule::chunks_per_task;
+use super::schedule::{block_bounds, chunks_per_task};
 use super::sweep::{self, InteractingInOrder, SweepOrder};
 use crate::config::Params;
 use crate::geometry::{DrumMesh, FacetHit, Feature, MAX_WALL_HITS};
@@ -275,6 +275,23 @@ pub const PARTICLE_CHUNK: usize = 192;
 /// Length of the chunks a particle pass over `n` particles is cut into.
 fn chunk_len(_n: usize) -> usize {
     PARTICLE_CHUNK
+}
+
+/// The storage index at which each thread's block of a particle pass
+/// starts (rayon's halving of the particle chunks, `schedule::block_bounds`),
+/// and the particle count at the end: one block on one thread, and where
+/// the thread count is not a power of two (the passes are then balanced
+/// chunk by chunk, with no blocks to keep apart).
+fn particle_block_starts(n: usize) -> Vec<usize> {
+    let chunk = chunk_len(n);
+    let threads = rayon::current_num_threads();
+    if threads < 2 || !threads.is_power_of_two() {
+        return vec![0, n];
+    }
+    block_bounds(n.div_ceil(chunk), chunks_per_task(n, chunk))
+        .into_iter()
+        .map(|c| (c * chunk).min(n))
+        .collect()
 }
 
 /// The particles `k` in `0..len` of one particle chunk (`len` <=
@@ -1771,9 +1788,11 @@ impl Engine {
             "storage re-sorted under a pending pass 6"
         );
         let active = state.active_contacts_by_id();
-        let perm = self
-            .neighbours
-            .spatial_order(&state.particles.position, &state.particles.id);
+        let perm = self.neighbours.spatial_order(
+            &state.particles.position,
+            &state.particles.id,
+            &particle_block_starts(state.particles.len()),
+        );
         state.particles.permute(&perm);
         state.walls = permuted(&state.walls, &perm);
         fill_kick_factors(
