@@ -25,7 +25,11 @@
 //!   of those particles (the storage is sorted by cell, `neighbours`), and
 //!   tends to stay on one core;
 //! - [`with_workers_awake`]: while a loop of steps runs, the pool's other
-//!   threads wait for the next pass by looking for work, not by sleeping.
+//!   threads wait for the next pass by looking for work, not by sleeping;
+//! - [`block_bounds`]: where those blocks start, so that the storage order
+//!   can cut them apart by planes in space (`neighbours::NeighbourList::
+//!   spatial_order`): the chunks at the boundary between two threads'
+//!   particles were where a 2-thread step lost its time (2026-12-24).
 //!
 //! The cost: while a step loop runs on T threads, T cores are busy even in
 //! its serial parts (a few per cent of a step).

@@ -7,7 +7,8 @@
 //!    the particles that list some are visited), whether its
 //!    stability sum can exceed the limit this step, and whether it moved far
 //!    enough to need a neighbour rebuild;
-//! 2. [`Engine::rebuild_neighbours`], only then: storage re-sorted by cell,
+//! 2. [`Engine::rebuild_neighbours`], only then: storage re-sorted by cell
+//!    (within each thread's block, the blocks cut by planes: `neighbours`),
 //!    candidate pairs rebuilt, pair history carried over by particle ids;
 //! 3. [`Engine::pair_forces`]: for every candidate pair whether it interacts
 //!    (touches, or held a bridge; only the pairs of the chunk's near list are
