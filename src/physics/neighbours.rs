@@ -410,19 +410,23 @@ pub fn for_each_segment<T: Send>(
 mod tests {
     use super::*;
 
+    /// Pseudo-random numbers in [0, 1) from `seed` (a fixed LCG).
+    fn uniform_numbers(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
     /// A polydisperse bed (three radii, many equal, some particles outside
     /// the domain and so clamped into its edge cells, half of them wet with
     /// an extra reach): the build finds exactly the pairs a test of every
     /// pair finds, sorted, and indexes each twice in ascending partner id.
     #[test]
     fn a_build_lists_every_pair_within_reach_once() {
-        let mut seed = 12345u64;
-        let mut uniform = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut uniform = uniform_numbers(12345);
         let n = 1500;
         let radii = [0.5e-3, 1.5e-3, 2.5e-3];
         let half = Vec3::new(0.012, 0.012, 0.01);
@@ -520,14 +524,8 @@ mod tests {
     #[test]
     fn bisection_gives_each_block_its_count_and_cuts_by_planes() {
         let n = 1000usize;
-        // A box 4 x 2 x 1 of pseudo-random points (a fixed LCG).
-        let mut state = 12345u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        // A box 4 x 2 x 1 of pseudo-random points.
+        let mut next = uniform_numbers(12345);
         let items: Vec<(Vec3, u32)> = (0..n as u32)
             .map(|id| (Vec3::new(4.0 * next(), 2.0 * next(), next()), id))
             .collect();
