@@ -259,16 +259,15 @@ fn bisect(items: &mut [(Vec3, u32)], starts: &[usize], first: u32, block: &mut [
     }
     let m = starts.len() / 2;
     let cut = (starts[m] - starts[0]).min(items.len());
-    let extent = |axis: usize| {
-        let (lo, hi) = items
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (x, _)| {
-                (lo.min(x[axis]), hi.max(x[axis]))
-            });
-        hi - lo
-    };
+    // The items' bounding box, in one pass; the longest axis (the first of
+    // equal ones).
+    let (lo, hi) = items.iter().fold(
+        (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY)),
+        |(lo, hi), (x, _)| (lo.inf(x), hi.sup(x)),
+    );
+    let extent = hi - lo;
     let axis = (0..3)
-        .max_by(|&a, &b| extent(a).total_cmp(&extent(b)).then(b.cmp(&a)))
+        .max_by(|&a, &b| extent[a].total_cmp(&extent[b]).then(b.cmp(&a)))
         .unwrap_or(0);
     if cut > 0 && cut < items.len() {
         items.select_nth_unstable_by(cut, |a, b| {

@@ -55,7 +55,8 @@ pub fn chunks_per_task(len: usize, chunk: usize) -> usize {
 /// The chunks at which rayon's halving (`with_min_len(min)`, as
 /// [`chunks_per_task`] gives) starts each block of a pass over `n_chunks`
 /// chunks, and `n_chunks` at the end: a range is cut at its middle while
-/// each half keeps at least `min` chunks (rayon's `LengthSplitter`).
+/// each half keeps at least `min` chunks (rayon's `LengthSplitter`; with
+/// at least two chunks per thread, exactly its blocks, tested).
 pub fn block_bounds(n_chunks: usize, min: usize) -> Vec<usize> {
     fn cut(start: usize, len: usize, min: usize, out: &mut Vec<usize>) {
         if len / 2 >= min.max(1) {
@@ -183,6 +184,39 @@ mod tests {
         assert_eq!(pool(4).install(|| chunks_per_task(265, 10)), 6);
         assert_eq!(pool(3).install(|| chunks_per_task(265, 10)), 1);
         assert_eq!(pool(4).install(|| chunks_per_task(20, 10)), 1);
+    }
+
+    /// `block_bounds` gives the blocks rayon's halving cuts a pass into
+    /// (the pieces a `fold` sees), for the passes' own `chunks_per_task`,
+    /// on 1, 2 and 4 threads and chunk counts odd and even: the storage
+    /// order's bisection (`neighbours`) relies on it.
+    #[test]
+    fn block_bounds_are_rayons_blocks() {
+        use rayon::prelude::*;
+        for threads in [1, 2, 4] {
+            // (At least two chunks per thread: with fewer, a piece rayon's
+            // halving leaves may be cut again when another thread steals
+            // it, which no list of bounds can foretell.)
+            for n_chunks in [7, 27, 35, 64, 723]
+                .into_iter()
+                .filter(|&n| n >= 2 * threads)
+            {
+                let (got, want) = pool(threads).install(|| {
+                    let min = chunks_per_task(n_chunks * 10, 10);
+                    let pieces: Vec<usize> = (0..n_chunks)
+                        .into_par_iter()
+                        .with_min_len(min)
+                        .fold(|| usize::MAX, |first, c| first.min(c))
+                        .collect();
+                    let mut starts: Vec<usize> =
+                        pieces.into_iter().filter(|&c| c != usize::MAX).collect();
+                    starts.sort_unstable();
+                    starts.push(n_chunks);
+                    (starts, block_bounds(n_chunks, min))
+                });
+                assert_eq!(got, want, "{threads} threads, {n_chunks} chunks");
+            }
+        }
     }
 
     /// Runs `job` on a thread of its own and fails if it has not finished
