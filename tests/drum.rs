@@ -117,6 +117,23 @@ fn fused_passes_give_the_bits_of_single_steps() {
     }
 }
 
+/// Pass 3's cache hints (`physics::prefetch`, on from 30,000 particles)
+/// read no value: a small drum with them forced on ends in the bits of the
+/// same steps without them, across rebuilds, on 1 and 2 threads.
+#[test]
+fn cache_hints_do_not_change_the_state() {
+    let (_, sim) = flowing_quick_drum();
+    for threads in [1, 2] {
+        let (without, with) =
+            common::without_and_with_prefetch(sim.params(), &sim.state, sim.seed, 1700, threads);
+        assert!(
+            with.engine.neighbours.builds > 2,
+            "the steps cross rebuilds"
+        );
+        assert_eq!(state_blake3(&without.state), state_blake3(&with.state));
+    }
+}
+
 /// The Verlet skin sizes a cache too: the same state continued with another
 /// skin (as `drum bench --skin-per-d-min` does) rebuilds at other steps and
 /// keeps other candidate pairs, and ends in the same bits.

@@ -246,7 +246,8 @@ fn small_wet_quick() -> config::Config {
 /// The fused passes of `Simulation::run_steps` (each step's pass 6 done by
 /// the next step's pass 1) in the wet flow, under the `uniform` guard and
 /// under the dashpot sweep, whose facet visits pass 6 makes: the bits and
-/// the granule events of steps done one at a time, on 1 and 2 threads.
+/// the granule events of steps done one at a time, on 1 and 2 threads; and
+/// pass 3's cache hints forced on (`physics::prefetch`) the same bits.
 #[test]
 fn fused_passes_give_the_bits_of_single_steps_in_the_wet_flow() {
     let c = small_wet_quick();
@@ -267,6 +268,13 @@ fn fused_passes_give_the_bits_of_single_steps_in_the_wet_flow() {
                 "{guard:?}, {threads} threads"
             );
             assert_eq!(fused.events, single.events, "{guard:?}, {threads} threads");
+            let (without, with) =
+                common::without_and_with_prefetch(&params, &sim.state, sim.seed, 600, threads);
+            assert_eq!(
+                state_blake3(&without.state),
+                state_blake3(&with.state),
+                "cache hints, {guard:?}, {threads} threads"
+            );
         }
     }
 }

@@ -6,6 +6,7 @@ pub mod damping;
 pub mod laws;
 pub mod neighbours;
 pub mod pair_lanes;
+pub mod prefetch;
 pub mod schedule;
 pub mod stability;
 pub mod step;

@@ -16,7 +16,9 @@
 //!    with a thinner skin), and the force of those that do, unscaled,
 //!    into their own slots of the pair buffer (history read, not written),
 //!    and a bit per interacting pair; dry linear contacts four at a time
-//!    (`pair_lanes`, the same bits);
+//!    (`pair_lanes`, the same bits); from 30,000 particles on it asks the
+//!    cache a few pairs ahead for each listed pair's history and second
+//!    particle (`prefetch`, hints that change no bit);
 //! 4. [`Engine::stability_sums`]: per particle at risk, its stability sum s_i
 //!    and guard factors (`damping.rs`); whether any exceeds the limit (skipped
 //!    when no particle is at risk);
@@ -33,7 +35,8 @@
 //!    a facet follow, in hit order; under the stable treatment, those of a
 //!    dry linear wall law on an unscaled particle go four at a time across
 //!    particles through the pair kernel's law (`FacetLanes`, the same bits
-//!    as `FacetContacts::add`).
+//!    as `FacetContacts::add`); the facet data of a chunk's particles at a
+//!    facet are asked of the cache first, all at once (`prefetch`).
 //!
 //! Under the `dashpot_sweep` guard ([`DampingTreatment::Swept`]) passes 3-5
 //! leave the dashpots out (springs and capillary forces from the half-step
@@ -69,6 +72,7 @@ use super::contact::{
 use super::damping::{self, DampingTreatment, GuardMode, GuardScale};
 use super::neighbours::{NeighbourList, PairIndex, SECOND};
 use super::pair_lanes::{self, DryLinear, LANES};
+use super::prefetch;
 use super::schedule::{block_bounds, chunks_per_task};
 use super::sweep::{self, InteractingInOrder, SweepOrder};
 use crate::config::Params;
@@ -323,6 +327,18 @@ impl ChunkList {
     fn iter(&self) -> impl Iterator<Item = usize> + '_ {
         self.at[..self.len].iter().map(|&k| usize::from(k))
     }
+}
+
+/// Asks the cache for what pass 3 reads of listed pair `k` through its
+/// index: its history and its second particle's kinematics (the first's
+/// are read in storage order).
+#[inline(always)]
+fn prefetch_pair(p: &Particles, pairs: &[[u32; 2]], hist: &[PairHistory], k: usize) {
+    let j = pairs[k][1] as usize;
+    prefetch::item(hist, k);
+    prefetch::item(&p.position, j);
+    prefetch::item(&p.velocity, j);
+    prefetch::item(&p.angular_velocity, j);
 }
 
 /// Pass 3's listing of the pairs `near` of a chunk (indices in the chunk,
@@ -706,6 +722,11 @@ pub struct Engine {
     /// [`NEAR_SKIN_PER_SKIN`] of the Verlet skin unless set otherwise
     /// (`drum bench --near-skin-per-skin`, tests).
     pub near_skin: f64,
+    /// From how many particles pass 3 asks the cache ahead for its pairs'
+    /// scattered data (`prefetch`): [`prefetch::MIN_PARTICLES`] unless set
+    /// otherwise (tests, to cover the hints on small drums). A hint only:
+    /// any value gives the same bits.
+    pub prefetch_min_particles: usize,
     guard: GuardTables,
     work: Workspace,
     /// The last step's pass 6 is yet to be done (`step_leaving_gather`).
@@ -977,6 +998,11 @@ impl Gather<'_> {
         // Then the facets of the few particles that touch one or did last
         // step.
         let at_walls = list_chunk(len, |k| hit_counts[k] | history_counts[k] != 0);
+        // (Few and far apart: their facet data asked for all at once.)
+        for k in at_walls.iter() {
+            prefetch::whole_item(wall_hists, k);
+            prefetch::item(&hits[k], 0);
+        }
         let mut lanes = FacetLanes::new();
         let mut sums = FacetSums {
             force: fs,
@@ -1384,6 +1410,7 @@ impl Engine {
             },
             guard_mode: params.guard,
             near_skin: NEAR_SKIN_PER_SKIN * params.skin,
+            prefetch_min_particles: prefetch::MIN_PARTICLES,
             params,
             model,
             mesh,
@@ -1927,6 +1954,8 @@ impl Engine {
         let lane_laws = &work.lane_laws[..];
         let any_lanes = lane_laws.iter().any(Option::is_some);
         let any_wet = p.wet.iter().any(|&w| w);
+        // (Where the pass's data outgrow the caches; `prefetch`.)
+        let ask_ahead = p.len() >= self.prefetch_min_particles;
         // The near lists, made again here (in every chunk, from its pairs
         // at the current positions) when stale.
         let chunks = contacts.pairs.len().div_ceil(PAIR_CHUNK);
@@ -2020,7 +2049,12 @@ impl Engine {
                     // The lanes' pairs wait in `batch` until it is full.
                     let mut batch = [(0, DryLinear::default()); LANES];
                     let mut waiting = 0;
-                    for &k in &listed[..count] {
+                    for (c, &k) in listed[..count].iter().enumerate() {
+                        if ask_ahead {
+                            if let Some(&ahead) = listed[..count].get(c + prefetch::AHEAD) {
+                                prefetch_pair(p, pairs, hist, usize::from(ahead));
+                            }
+                        }
                         let k = usize::from(k);
                         let Some(law) = any_lanes.then(|| chunk.lane_law(k)).flatten() else {
                             chunk.one(k);

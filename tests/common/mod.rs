@@ -157,6 +157,34 @@ pub fn continued_at_three_near_skins(
         .collect()
 }
 
+/// Two simulations from `state` on a pool of `threads`, each advanced by
+/// `advance(sim, second)` (`second` false for the first, true for the
+/// second): (first, second).
+#[allow(dead_code)]
+pub fn two_runs(
+    params: &drum::config::Params,
+    state: &drum::model::State,
+    seed: u64,
+    threads: usize,
+    advance: impl Fn(&mut drum::scenario::run::Simulation, bool) + Sync,
+) -> (
+    drum::scenario::run::Simulation,
+    drum::scenario::run::Simulation,
+) {
+    use drum::scenario::run::Simulation;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut first = Simulation::from_state(params.clone(), state.clone(), seed);
+        let mut second = Simulation::from_state(params.clone(), state.clone(), seed);
+        advance(&mut first, false);
+        advance(&mut second, true);
+        (first, second)
+    })
+}
+
 /// `state` continued `steps` steps on a pool of `threads` twice: by one
 /// `Simulation::run_steps` (each step's pass 6 fused into the next step's
 /// pass 1) and by one `run_steps(1)` per step (every step done alone):
@@ -172,18 +200,37 @@ pub fn fused_and_single_steps(
     drum::scenario::run::Simulation,
     drum::scenario::run::Simulation,
 ) {
-    use drum::scenario::run::Simulation;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
-    pool.install(|| {
-        let mut fused = Simulation::from_state(params.clone(), state.clone(), seed);
-        let mut single = Simulation::from_state(params.clone(), state.clone(), seed);
-        fused.run_steps(steps).unwrap();
-        for _ in 0..steps {
-            single.run_steps(1).unwrap();
+    two_runs(params, state, seed, threads, |sim, single| {
+        if single {
+            for _ in 0..steps {
+                sim.run_steps(1).unwrap();
+            }
+        } else {
+            sim.run_steps(steps).unwrap();
         }
-        (fused, single)
+    })
+}
+
+/// `state` continued `steps` steps on a pool of `threads` twice: without
+/// the cache hints of pass 3 (a small drum is below
+/// `Engine::prefetch_min_particles`) and with them at any size:
+/// (without, with).
+#[allow(dead_code)]
+pub fn without_and_with_prefetch(
+    params: &drum::config::Params,
+    state: &drum::model::State,
+    seed: u64,
+    steps: u64,
+    threads: usize,
+) -> (
+    drum::scenario::run::Simulation,
+    drum::scenario::run::Simulation,
+) {
+    assert!(state.particles.len() < drum::physics::prefetch::MIN_PARTICLES);
+    two_runs(params, state, seed, threads, |sim, with| {
+        if with {
+            sim.engine.prefetch_min_particles = 0;
+        }
+        sim.run_steps(steps).unwrap();
     })
 }
