@@ -98,8 +98,13 @@ fn neighbour_rebuilds_at_arbitrary_steps_do_not_change_the_state() {
 fn fused_passes_give_the_bits_of_single_steps() {
     let (_, sim) = flowing_quick_drum();
     for threads in [1, 2] {
-        let (fused, single) =
-            common::fused_and_single_steps(sim.params(), &sim.state, sim.seed, 1700, threads);
+        let (fused, single) = common::two_runs(
+            sim.params(),
+            &sim.state,
+            sim.seed,
+            threads,
+            common::fused_then_single(1700),
+        );
         assert!(
             fused.engine.neighbours.builds > 2,
             "the steps cross rebuilds"
@@ -124,8 +129,13 @@ fn fused_passes_give_the_bits_of_single_steps() {
 fn cache_hints_do_not_change_the_state() {
     let (_, sim) = flowing_quick_drum();
     for threads in [1, 2] {
-        let (without, with) =
-            common::without_and_with_prefetch(sim.params(), &sim.state, sim.seed, 1700, threads);
+        let (without, with) = common::two_runs(
+            sim.params(),
+            &sim.state,
+            sim.seed,
+            threads,
+            common::without_then_with_prefetch(1700),
+        );
         assert!(
             with.engine.neighbours.builds > 2,
             "the steps cross rebuilds"

@@ -259,8 +259,13 @@ fn fused_passes_give_the_bits_of_single_steps_in_the_wet_flow() {
         c.time.wet_guard = None;
         let params = resolve(&c).unwrap();
         for threads in [1, 2] {
-            let (fused, single) =
-                common::fused_and_single_steps(&params, &sim.state, sim.seed, 1200, threads);
+            let (fused, single) = common::two_runs(
+                &params,
+                &sim.state,
+                sim.seed,
+                threads,
+                common::fused_then_single(1200),
+            );
             assert!(fused.totals.times.gather_kick_drift > 0.0);
             assert_eq!(
                 state_blake3(&fused.state),
@@ -268,8 +273,13 @@ fn fused_passes_give_the_bits_of_single_steps_in_the_wet_flow() {
                 "{guard:?}, {threads} threads"
             );
             assert_eq!(fused.events, single.events, "{guard:?}, {threads} threads");
-            let (without, with) =
-                common::without_and_with_prefetch(&params, &sim.state, sim.seed, 600, threads);
+            let (without, with) = common::two_runs(
+                &params,
+                &sim.state,
+                sim.seed,
+                threads,
+                common::without_then_with_prefetch(600),
+            );
             assert_eq!(
                 state_blake3(&without.state),
                 state_blake3(&with.state),

@@ -185,22 +185,12 @@ pub fn two_runs(
     })
 }
 
-/// `state` continued `steps` steps on a pool of `threads` twice: by one
-/// `Simulation::run_steps` (each step's pass 6 fused into the next step's
-/// pass 1) and by one `run_steps(1)` per step (every step done alone):
-/// (fused, single).
+/// For [`two_runs`]: `steps` steps by one `Simulation::run_steps` (each
+/// step's pass 6 fused into the next step's pass 1) for the first, by one
+/// `run_steps(1)` per step (every step done alone) for the second.
 #[allow(dead_code)]
-pub fn fused_and_single_steps(
-    params: &drum::config::Params,
-    state: &drum::model::State,
-    seed: u64,
-    steps: u64,
-    threads: usize,
-) -> (
-    drum::scenario::run::Simulation,
-    drum::scenario::run::Simulation,
-) {
-    two_runs(params, state, seed, threads, |sim, single| {
+pub fn fused_then_single(steps: u64) -> impl Fn(&mut drum::scenario::run::Simulation, bool) + Sync {
+    move |sim, single| {
         if single {
             for _ in 0..steps {
                 sim.run_steps(1).unwrap();
@@ -208,29 +198,21 @@ pub fn fused_and_single_steps(
         } else {
             sim.run_steps(steps).unwrap();
         }
-    })
+    }
 }
 
-/// `state` continued `steps` steps on a pool of `threads` twice: without
-/// the cache hints of pass 3 (a small drum is below
-/// `Engine::prefetch_min_particles`) and with them at any size:
-/// (without, with).
+/// For [`two_runs`]: `steps` steps without the cache hints of pass 3 for
+/// the first (a small drum is below `Engine::prefetch_min_particles`), with
+/// them at any size for the second.
 #[allow(dead_code)]
-pub fn without_and_with_prefetch(
-    params: &drum::config::Params,
-    state: &drum::model::State,
-    seed: u64,
+pub fn without_then_with_prefetch(
     steps: u64,
-    threads: usize,
-) -> (
-    drum::scenario::run::Simulation,
-    drum::scenario::run::Simulation,
-) {
-    assert!(state.particles.len() < drum::physics::prefetch::MIN_PARTICLES);
-    two_runs(params, state, seed, threads, |sim, with| {
+) -> impl Fn(&mut drum::scenario::run::Simulation, bool) + Sync {
+    move |sim, with| {
+        assert!(sim.state.particles.len() < drum::physics::prefetch::MIN_PARTICLES);
         if with {
             sim.engine.prefetch_min_particles = 0;
         }
         sim.run_steps(steps).unwrap();
-    })
+    }
 }
