@@ -21,7 +21,9 @@
 //!    particle (`prefetch`, hints that change no bit);
 //! 4. [`Engine::stability_sums`]: per particle at risk, its stability sum s_i
 //!    and guard factors (`damping.rs`); whether any exceeds the limit (skipped
-//!    when no particle is at risk);
+//!    when no particle is at risk). At risk is a particle whose bound, the
+//!    largest shares of its pairs on pass 3's near lists plus its facet
+//!    contacts, could exceed the limit (`Engine::bound_by_near_lists`);
 //! 5. [`Engine::guard_and_commit`]: the few pairs whose s_i or s_j exceeds the
 //!    limit recomputed with scaled coefficients; the pair history committed;
 //! 6. [`Engine::gather_walls_and_kick`]: per particle, gravity + its pairs'
@@ -341,6 +343,62 @@ fn prefetch_pair(p: &Particles, pairs: &[[u32; 2]], hist: &[PairHistory], k: usi
     prefetch::item(&p.angular_velocity, j);
 }
 
+/// Each candidate pair's largest stability share [kg] (`GuardTables::
+/// pair_share_bound`): that of its class pair, with lubrication at contact
+/// where both particles are wet.
+fn pair_share_bounds(
+    p: &Particles,
+    pairs: &[[u32; 2]],
+    guard: &GuardTables,
+    n_classes: usize,
+) -> Vec<f64> {
+    let (share_max, share_max_wet) = (&guard.pair_share_max, &guard.pair_share_max_wet);
+    pairs
+        .par_iter()
+        .with_min_len(1024)
+        .map(|&[a, b]| {
+            let (a, b) = (a as usize, b as usize);
+            let table = if p.wet[a] && p.wet[b] {
+                share_max_wet
+            } else {
+                share_max
+            };
+            table[p.class[a] as usize * n_classes + p.class[b] as usize]
+        })
+        .collect()
+}
+
+/// Each particle's pair bound (`GuardTables::pair_bound`): the largest
+/// shares of its candidate pairs (`GuardTables::pair_share_bound`, through
+/// the entries of `index`) for which `counted(pair)` holds, summed in entry
+/// order as if every one of them touched; and [`at_risk`] of it without
+/// facets.
+fn pair_bounds(
+    p: &Particles,
+    index: &PairIndex,
+    guard: &GuardTables,
+    counted: impl Fn(usize) -> bool + Sync,
+) -> (Vec<f64>, Vec<bool>) {
+    let (share_bound, wall_share) = (&guard.pair_share_bound, &guard.wall_share);
+    (0..p.len())
+        .into_par_iter()
+        .with_min_len(256)
+        .map(|i| {
+            let mut bound = 0.0;
+            for &e in &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize] {
+                let pair = (e & !SECOND) as usize;
+                if counted(pair) {
+                    bound += share_bound[pair];
+                }
+            }
+            (
+                bound,
+                at_risk(bound, 0, wall_share[p.class[i] as usize], p.mass[i]),
+            )
+        })
+        .unzip()
+}
+
 /// Pass 3's listing of the pairs `near` of a chunk (indices in the chunk,
 /// ascending) that may interact (touching by `pair_at`'s reach test, NaN
 /// included, or with `BRIDGES` also bridged) into `listed`, without a
@@ -547,6 +605,9 @@ pub struct Workspace {
     live_entry_bits: Vec<u64>,
     /// Pass 3's near lists (a cache: see [`NearPairs`]).
     near: NearPairs,
+    /// A bit per candidate pair on them, set when they are made
+    /// (`Engine::bound_by_near_lists`).
+    near_bits: Vec<u64>,
 }
 
 /// Pass 3's near lists: per pass-3 chunk, the candidate pairs that can
@@ -667,8 +728,11 @@ struct GuardTables {
     pair_share_max: Vec<f64>,
     /// The same for a pair of wet particles (with lubrication at contact).
     pair_share_max_wet: Vec<f64>,
+    /// Per candidate pair, the largest share it can add [kg] (set at builds).
+    pair_share_bound: Vec<f64>,
     /// Per particle, the largest share its candidate pairs can add [kg],
-    /// every one of them touching (set at builds).
+    /// every one of them touching: all of them at builds, those on pass 3's
+    /// near lists when these are made (`Engine::bound_by_near_lists`).
     pair_bound: Vec<f64>,
     /// Per particle, [`at_risk`] with no facet contact (set at builds): the
     /// answer for the many particles that touch no facet, without the
@@ -1388,6 +1452,7 @@ impl Engine {
             wall_spring_share: model.walls.iter().map(|l| l.max_spring_share(dt)).collect(),
             pair_share_max,
             pair_share_max_wet,
+            pair_share_bound: Vec::new(),
             pair_bound: Vec::new(),
             at_risk_without_walls: Vec::new(),
             at_risk: Vec::new(),
@@ -1865,30 +1930,10 @@ impl Engine {
         for (at, h) in slots {
             history[at] = h;
         }
-        let index = &self.neighbours.index;
         let guard = &mut self.guard;
-        let (share_max, share_max_wet) = (&guard.pair_share_max, &guard.pair_share_max_wet);
-        let wall_share = &guard.wall_share;
-        // Each particle's pair bound, and `at_risk` of it without facets.
-        (guard.pair_bound, guard.at_risk_without_walls) = (0..p.len())
-            .into_par_iter()
-            .with_min_len(256)
-            .map(|i| {
-                let ci = p.class[i] as usize;
-                let mut bound = 0.0;
-                for &e in &index.entries[index.offsets[i] as usize..index.offsets[i + 1] as usize] {
-                    let [a, b] = pairs[(e & !SECOND) as usize];
-                    let other = (if e & SECOND != 0 { a } else { b }) as usize;
-                    let table = if p.wet[i] && p.wet[other] {
-                        share_max_wet
-                    } else {
-                        share_max
-                    };
-                    bound += table[ci * nc + p.class[other] as usize];
-                }
-                (bound, at_risk(bound, 0, wall_share[ci], p.mass[i]))
-            })
-            .unzip();
+        guard.pair_share_bound = pair_share_bounds(p, &pairs, guard, nc);
+        (guard.pair_bound, guard.at_risk_without_walls) =
+            pair_bounds(p, &self.neighbours.index, guard, |_| true);
         self.mark_at_risk(state);
         state.contacts.pairs = pairs;
         state.contacts.history = history;
@@ -1914,11 +1959,15 @@ impl Engine {
         // (Sized always, so that the chunks zip; written only when split.)
         work.pair_spring_share.resize(np, 0.0);
         // The spring parts are needed only to split the budget.
+        let lists_made = work.near.made;
         let counts = if self.guard_mode == GuardMode::DashpotsFirst {
             self.pair_chunks::<true>(state)
         } else {
             self.pair_chunks::<false>(state)
         };
+        if self.work.near.made != lists_made {
+            self.bound_by_near_lists(state);
+        }
         let work = &mut self.work;
         mark_live_entries(
             &self.neighbours.index,
@@ -1926,6 +1975,37 @@ impl Engine {
             &mut work.live_entry_bits,
         );
         counts
+    }
+
+    /// After pass 3 made its near lists: each particle's pair bound over its
+    /// near pairs only, and the particles at risk this step from it. Pass 3
+    /// evaluates no other pair (one off the lists neither touches nor holds
+    /// history until they are made again), so the bound holds for every step
+    /// until then, and only the particles it puts at risk need their exact
+    /// sums (pass 4). The candidates' bound of the build counts pairs up to
+    /// a skin away: on the bench drums 15-18 % of the particles were at risk
+    /// by it, and 77 % of their exact sums were below a quarter of the
+    /// limit (2026-12-24).
+    fn bound_by_near_lists(&mut self, state: &State) {
+        let np = state.contacts.pairs.len();
+        let lists = &self.work.near;
+        let bits = &mut self.work.near_bits;
+        bits.clear();
+        bits.resize(np.div_ceil(PAIR_CHUNK) * (PAIR_CHUNK / 64), 0);
+        bits.par_chunks_mut(PAIR_CHUNK / 64)
+            .zip(lists.local.par_chunks(PAIR_CHUNK))
+            .zip(lists.count.par_iter())
+            .for_each(|((words, local), &count)| {
+                for &k in &local[..usize::from(count)] {
+                    words[usize::from(k) / 64] |= 1 << (k % 64);
+                }
+            });
+        let bits = &self.work.near_bits[..];
+        let near = |pair: usize| bits[pair / 64] & (1 << (pair % 64)) != 0;
+        let guard = &mut self.guard;
+        (guard.pair_bound, guard.at_risk_without_walls) =
+            pair_bounds(&state.particles, &self.neighbours.index, guard, near);
+        self.mark_at_risk(state);
     }
 
     /// Pass 3 over fixed chunks of [`PAIR_CHUNK`] pairs (the counts are
@@ -2621,6 +2701,75 @@ mod tests {
                     .collect();
                 assert_eq!(got, want, "range {q0}..{q1}");
             }
+        }
+    }
+
+    /// The guard's bound over the near pairs (`Engine::bound_by_near_lists`)
+    /// must stay a bound: at every step, each particle's exact pair sum (the
+    /// shares of its interacting pairs, pass 3) is at most its bound, so
+    /// that no particle whose stability sum could exceed the limit is left
+    /// out of pass 4; and it puts fewer particles at risk than the bound
+    /// over all candidates. On the committed bench drum (dry) and on a
+    /// wetted `paper` state (bridges, lubrication), across near-list
+    /// remakes.
+    #[test]
+    fn the_near_pairs_bound_bounds_every_exact_sum() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        for (file, steps) in [
+            (
+                "validation/reference/drum/bench_liggghts_seed1_rot1.5.h5",
+                60,
+            ),
+            (
+                "validation/convergence/state/guard-dashpots_first/base_s1_rot0004.h5",
+                400,
+            ),
+        ] {
+            let ckpt = crate::io::checkpoint::read(&root.join(file)).expect(file);
+            let mut plan = crate::simulation::Plan::resume(ckpt);
+            plan.stop = crate::simulation::Stop::MoreRotations(1.0);
+            let mut run = crate::simulation::Run::prepare(plan).expect(file);
+            let sim = &mut run.sim;
+            let made = sim.engine.near_lists_made();
+            let (mut near_risky, mut candidate_risky, mut checked) = (0, 0, 0);
+            for _ in 0..steps {
+                sim.engine.step(&mut sim.state);
+                let (engine, p) = (&sim.engine, &sim.state.particles);
+                let (work, index) = (&engine.work, &engine.neighbours.index);
+                let bound = &engine.guard.pair_bound;
+                for (i, &bound_i) in bound.iter().enumerate() {
+                    let (q0, q1) = (index.offsets[i] as usize, index.offsets[i + 1] as usize);
+                    let mut sum = 0.0;
+                    for_each_live_entry(&work.live_entry_bits, q0, q1, |q| {
+                        let pair = (index.entries[q] & !SECOND) as usize;
+                        sum += work.pair_share[work.pair_slot[pair] as usize];
+                    });
+                    assert!(
+                        sum <= bound_i * (1.0 + 1e-12),
+                        "{file}: particle {i}: exact pair sum {sum} above its bound {bound_i}"
+                    );
+                    checked += usize::from(sum > 0.0);
+                }
+                let (all, _) = pair_bounds(p, index, &engine.guard, |_| true);
+                let share = &engine.guard.wall_share;
+                let risky = |b: &[f64]| {
+                    (0..p.len())
+                        .filter(|&i| at_risk(b[i], 0, share[p.class[i] as usize], p.mass[i]))
+                        .count()
+                };
+                near_risky += risky(bound);
+                candidate_risky += risky(&all);
+            }
+            assert!(
+                sim.engine.near_lists_made() > made + 2,
+                "{file}: lists made again ({} times)",
+                sim.engine.near_lists_made() - made
+            );
+            assert!(checked > 0, "{file}: pairs interacted");
+            assert!(
+                near_risky < candidate_risky,
+                "{file}: at risk {near_risky} by the near pairs, {candidate_risky} by all"
+            );
         }
     }
 
