@@ -22,8 +22,9 @@
 //! 4. [`Engine::stability_sums`]: per particle at risk, its stability sum s_i
 //!    and guard factors (`damping.rs`); whether any exceeds the limit (skipped
 //!    when no particle is at risk). At risk is a particle whose bound, the
-//!    largest shares of its pairs on pass 3's near lists plus its facet
-//!    contacts, could exceed the limit (`Engine::bound_by_near_lists`);
+//!    largest shares of its candidate pairs (from 30,000 particles on, of
+//!    its pairs on pass 3's near lists: `Engine::bound_by_near_lists`) plus
+//!    its facet contacts, could exceed the limit;
 //! 5. [`Engine::guard_and_commit`]: the few pairs whose s_i or s_j exceeds the
 //!    limit recomputed with scaled coefficients; the pair history committed;
 //! 6. [`Engine::gather_walls_and_kick`]: per particle, gravity + its pairs'
@@ -731,7 +732,8 @@ struct GuardTables {
     /// Per candidate pair, the largest share it can add [kg] (set at builds).
     pair_share_bound: Vec<f64>,
     /// Per particle, the largest share its candidate pairs can add [kg],
-    /// every one of them touching: all of them at builds, those on pass 3's
+    /// every one of them touching: all of them at builds, (from
+    /// `Engine::near_bound_min_particles` on) those on pass 3's
     /// near lists when these are made (`Engine::bound_by_near_lists`).
     pair_bound: Vec<f64>,
     /// Per particle, [`at_risk`] with no facet contact (set at builds): the
@@ -791,11 +793,26 @@ pub struct Engine {
     /// otherwise (tests, to cover the hints on small drums). A hint only:
     /// any value gives the same bits.
     pub prefetch_min_particles: usize,
+    /// From how many particles the guard's bound is taken over the near
+    /// pairs each time pass 3 makes its near lists
+    /// (`Engine::bound_by_near_lists`; below it, over all candidates at
+    /// builds): [`NEAR_BOUND_MIN_PARTICLES`] unless set otherwise (tests).
+    /// Either bound gives the same bits.
+    pub near_bound_min_particles: usize,
     guard: GuardTables,
     work: Workspace,
     /// The last step's pass 6 is yet to be done (`step_leaving_gather`).
     gather_pending: bool,
 }
+
+/// From how many particles the guard's bound follows the near lists
+/// (`Engine::near_bound_min_particles`). Paired over the bound of all
+/// candidates (`benches/paired.py`, 1 thread, 2026-12-24): on the
+/// 100,000-particle drum the stability sums took 0.14 of their time and the
+/// step 0.957 (10 rounds of 150 steps); on the 5000-particle bench drum
+/// the sums 0.19, but the bound made again at every remake cost the pair
+/// pass 17 % and the step 1.019 (12 rounds of 2000 steps).
+pub const NEAR_BOUND_MIN_PARTICLES: usize = 30_000;
 
 /// The near skin / the Verlet skin (`Engine::near_skin`). Measured on the
 /// bench drum (`benches/paired.py`, 1 thread, 3000 steps, 5 rounds, over
@@ -1476,6 +1493,7 @@ impl Engine {
             guard_mode: params.guard,
             near_skin: NEAR_SKIN_PER_SKIN * params.skin,
             prefetch_min_particles: prefetch::MIN_PARTICLES,
+            near_bound_min_particles: NEAR_BOUND_MIN_PARTICLES,
             params,
             model,
             mesh,
@@ -1965,7 +1983,9 @@ impl Engine {
         } else {
             self.pair_chunks::<false>(state)
         };
-        if self.work.near.made != lists_made {
+        if self.work.near.made != lists_made
+            && state.particles.len() >= self.near_bound_min_particles
+        {
             self.bound_by_near_lists(state);
         }
         let work = &mut self.work;
@@ -2730,6 +2750,7 @@ mod tests {
             plan.stop = crate::simulation::Stop::MoreRotations(1.0);
             let mut run = crate::simulation::Run::prepare(plan).expect(file);
             let sim = &mut run.sim;
+            sim.engine.near_bound_min_particles = 0;
             let made = sim.engine.near_lists_made();
             let (mut near_risky, mut candidate_risky, mut checked) = (0, 0, 0);
             for _ in 0..steps {
